@@ -1,0 +1,210 @@
+"""The front door: ``uavplan.plan(world, start, goal, method=..., seed=..., **options)``.
+
+Like ``scipy.optimize.minimize``, one call for every method and one result type
+(:class:`PlanResult`) with the same fields whatever the method.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import planners
+from .errors import InputError
+from .metrics import compute_metrics
+from .planners.base import Param, Problem
+from .smoothing import bspline_smooth
+from .world import World, load_world
+
+RESULT_FORMAT = "uavplan.result/1"
+
+#: options every method accepts, on top of its own parameters
+COMMON_PARAMS = [
+    Param("smooth", True, bool, doc="apply the collision-safe cubic B-spline smoother to the raw path"),
+    Param("samples_per_span", 8, int, 1, 256, doc="smoothed-curve samples per B-spline knot span"),
+]
+
+_warm: set[str] = set()
+
+
+@dataclass
+class PlanResult:
+    """The outcome of one planning call, identical in shape for every method."""
+
+    method: str
+    success: bool
+    message: str
+    path: np.ndarray  # (N, 3) raw path, start first; (0, 3) when no path was found
+    smoothed_path: np.ndarray | None  # (M, 3) or None when smoothing is off or no path
+    metrics: dict  # SPEC section 3 keys
+    params: dict  # every parameter as used (defaults filled in)
+    seed: int
+    start: np.ndarray
+    goal: np.ndarray
+    tree: dict | None = None  # explored tree / cells, for viewers
+    history: list | None = None  # anytime planners: [(t_s, best_cost), ...]
+    extra: dict = field(default_factory=dict)  # jit_time_s, smoothing info, planner specifics
+
+    def __bool__(self):
+        return bool(self.success)
+
+    def __repr__(self):
+        m = self.metrics
+        if self.success:
+            return (f"PlanResult({self.method}: {self.message}, {m['waypoints']} waypoints, "
+                    f"{m['length_m']:.1f} m, {1000 * m['time_s']:.2f} ms)")
+        return f"PlanResult({self.method}: {self.message})"
+
+    def to_dict(self, world: Any = None) -> dict:
+        """The ``uavplan.result/1`` JSON object (``world``: a path or a World to embed)."""
+        if isinstance(world, World):
+            world = world.to_dict()
+        elif world is not None:
+            world = str(world)
+        d = {
+            "format": RESULT_FORMAT,
+            "planner": self.method,
+            "params": self.params,
+            "seed": self.seed,
+            "world": world,
+            "start": self.start.tolist(),
+            "goal": self.goal.tolist(),
+            "success": self.success,
+            "message": self.message,
+            "path": self.path.tolist(),
+            "smoothed_path": None if self.smoothed_path is None else self.smoothed_path.tolist(),
+            "metrics": self.metrics,
+        }
+        if self.history is not None:
+            d["history"] = [list(map(float, h)) for h in self.history]
+        extra = {k: v for k, v in self.extra.items() if _jsonable(v)}
+        if extra:
+            d["extra"] = extra
+        return d
+
+    def save(self, path, world: Any = None, include_tree: bool = False) -> None:
+        from ._io import write_json
+
+        d = self.to_dict(world)
+        if include_tree and self.tree is not None:
+            d["tree"] = {k: np.asarray(v).tolist() for k, v in self.tree.items()}
+        write_json(path, d)
+
+
+def _jsonable(v) -> bool:
+    return isinstance(v, (int, float, str, bool, type(None), list, dict))
+
+
+def resolve_options(method: str, options: dict) -> tuple[Any, dict]:
+    """Validate options against the method's declared parameters (plus the common ones);
+    returns (spec, full parameter dict).  Unknown or out-of-range values raise InputError."""
+    spec = planners.get(method)
+    declared = {p.name: p for p in spec.params}
+    for p in COMMON_PARAMS:
+        declared.setdefault(p.name, p)
+    unknown = sorted(set(options) - set(declared))
+    if unknown:
+        raise InputError(f"{method}: unknown option(s) {', '.join(unknown)} "
+                         f"(valid: {', '.join(sorted(declared))})")
+    params = {}
+    for name, p in declared.items():
+        default = spec.smooth_default if name == "smooth" else p.default
+        params[name] = p.check(options[name], method) if name in options else default
+    if spec.validate is not None:
+        spec.validate(params)
+    return spec, params
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        try:
+            if isinstance(seed, str) and seed.strip().lstrip("-").isdigit():
+                seed = int(seed)
+            else:
+                raise TypeError
+        except TypeError:
+            raise InputError(f"seed must be an integer, got {seed!r}") from None
+    seed = int(seed)
+    if not 0 <= seed < 2**32:
+        raise InputError(f"seed must be in [0, 2**32), got {seed}")
+    return seed
+
+
+def warmup(method: str) -> float:
+    """Compile the method's kernels (once per process); returns the seconds it took."""
+    if method in _warm:
+        return 0.0
+    spec = planners.get(method)
+    t0 = time.perf_counter()
+    if "_collision" not in _warm:
+        w = World((0, 0, 0), (1, 1, 1))
+        w.segments_free(np.zeros((1, 3)), np.ones((1, 3)))
+        w.points_free(np.zeros((1, 3)))
+        w.first_collision(np.zeros((2, 3)))
+        _warm.add("_collision")
+    if spec.warmup is not None:
+        spec.warmup()
+    _warm.add(method)
+    return time.perf_counter() - t0
+
+
+def plan(world, start=None, goal=None, method: str = "drrt", seed: int = 0, **options) -> PlanResult:
+    """Plan a path from ``start`` to ``goal`` in ``world`` with ``method``.
+
+    ``world`` is a :class:`World` or a path to a world file; ``start``/``goal`` default to
+    the world's own task.  ``options`` are the method's parameters (see
+    ``uavplan.planners.describe()``) plus ``smooth`` and ``samples_per_span``.
+    Bad input raises :class:`uavplan.InputError` (a ``ValueError``); a search that finds
+    nothing returns ``success=False`` with the reason in ``message``.
+    """
+    if isinstance(world, (str, Path)):
+        world = load_world(world)
+    if not isinstance(world, World):
+        raise InputError(f"world must be a World or a path to a world file, got {type(world).__name__}")
+    if start is None:
+        start = world.start
+    if goal is None:
+        goal = world.goal
+    if start is None or goal is None:
+        raise InputError("no start/goal given and the world defines no default task")
+    seed = _check_seed(seed)
+    spec, params = resolve_options(method, options)
+    start = world.check_endpoint(start, "start")
+    goal = world.check_endpoint(goal, "goal")
+
+    jit_s = warmup(method)
+    problem = Problem(world, start, goal)
+
+    # search
+    t0 = time.perf_counter()
+    out = spec.solve(problem, params, seed)
+    time_s = time.perf_counter() - t0
+
+    path = np.asarray(out.path, float).reshape(-1, 3)
+    success, message = bool(out.success), out.message
+    extra = dict(out.extra)
+    extra["jit_time_s"] = jit_s
+    if success:
+        # last line of defence: a raw path that is not free (a planner bug) is never returned
+        bad = world.first_collision(path)
+        if bad != -1 or not np.allclose(path[0], start):
+            success, message = False, f"internal check failed: raw path segment {bad} is not free"
+            path = np.zeros((0, 3))
+
+    smoothed = None
+    smoothing_s = 0.0
+    if success and params["smooth"]:
+        t1 = time.perf_counter()
+        smoothed, info = bspline_smooth(world, path, params["samples_per_span"])
+        smoothing_s = time.perf_counter() - t1
+        extra["smoothing"] = info.to_dict()
+
+    metrics = compute_metrics(path, smoothed, success=success, time_s=time_s,
+                              smoothing_time_s=smoothing_s, searched=out.searched,
+                              attempts=out.attempts, accepted=out.accepted)
+    return PlanResult(method, success, message, path, smoothed, metrics, params, seed,
+                      start, goal, out.tree, out.history, extra)

@@ -1,0 +1,1 @@
+"""Sub-commands of the ``uavplan`` CLI, one module each (found automatically)."""

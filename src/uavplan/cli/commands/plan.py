@@ -1,0 +1,57 @@
+"""``uavplan plan``: plan one path and print a summary."""
+
+from __future__ import annotations
+
+from .._args import check_out_path, load_world_arg, options, point3
+
+
+def register(sub):
+    p = sub.add_parser("plan", help="plan a path (default: the paper city of seed 0, dRRT)")
+    p.add_argument("--world", help="world file (uavplan.world/1 JSON or a registered format); "
+                                   "default: the paper city of --city-seed")
+    p.add_argument("--city-seed", type=int, default=0, help="paper city used without --world (default 0)")
+    p.add_argument("--planner", default="drrt", help="method name (see `uavplan planners`)")
+    p.add_argument("--start", help="X,Y,Z (default: the world's start)")
+    p.add_argument("--goal", help="X,Y,Z (default: the world's goal)")
+    p.add_argument("--seed", type=int, default=0, help="planner seed (default 0)")
+    p.add_argument("-o", "--option", action="append", metavar="NAME=VALUE",
+                   help="planner option, repeatable (e.g. -o step_size=8)")
+    p.add_argument("--out", help="write the result (uavplan.result/1 JSON)")
+    p.add_argument("--png", help="draw the city with the raw and smoothed path")
+    p.add_argument("--tree", action="store_true", help="store the search tree in --out")
+    p.set_defaults(func=run)
+
+
+def summary(r) -> str:
+    m = r.metrics
+    if not r.success:
+        return f"{r.method}: FAILED - {r.message} (searched {m['searched']}, {1000 * m['time_s']:.2f} ms)"
+    s = (f"{r.method}: {r.message}\n"
+         f"  search   {1000 * m['time_s']:.3f} ms, smoothing {1000 * m['smoothing_time_s']:.3f} ms, "
+         f"searched {m['searched']}\n"
+         f"  path     {m['length_m']:.1f} m, {m['waypoints']} waypoints, max turn {m['max_turn_deg']:.1f} deg, "
+         f"{m['turns_over_45']} turns > 45 deg")
+    if m["smoothed_length_m"] is not None:
+        s += (f"\n  smoothed {m['smoothed_length_m']:.1f} m, max turn {m['smoothed_max_turn_deg']:.1f} deg, "
+              f"{m['smoothed_turns_over_45']} turns > 45 deg")
+    return s
+
+
+def run(args) -> int:
+    from ... import api
+
+    outs = [check_out_path(p) for p in (args.out, args.png) if p]
+    world, world_ref = load_world_arg(args.world, api._check_seed(args.city_seed))
+    start = point3(args.start, "--start") if args.start else None
+    goal = point3(args.goal, "--goal") if args.goal else None
+    r = api.plan(world, start, goal, method=args.planner, seed=args.seed, **options(args.option))
+    print(summary(r))
+    if args.out:
+        r.save(outs[0], world=world_ref if world_ref else world, include_tree=args.tree)
+        print(f"wrote {args.out}")
+    if args.png:
+        from ...viz.static import plot_world_paths
+
+        plot_world_paths(world, [r], args.png)
+        print(f"wrote {args.png}")
+    return 0 if r.success else 1

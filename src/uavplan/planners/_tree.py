@@ -1,0 +1,142 @@
+"""Compiled building blocks shared by the tree planners: a tree stored in flat arrays
+and a uniform-grid nearest-neighbour index over its nodes.
+
+The index buckets nodes into cubic cells (linked lists through ``nxt``).  A query scans
+Chebyshev shells of cells around the query point and stops once no closer node can lie
+in the next shell.  When the shells it would have to scan hold more cells than the tree
+has nodes, a linear scan is cheaper and is used instead, so a query never costs more
+than O(min(nodes, cells scanned)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..world.collision import segment_free
+
+
+@njit(cache=True)
+def grid_dims(lo, hi, cell):
+    dims = np.empty(3, np.int64)
+    for a in range(3):
+        dims[a] = max(1, int(np.ceil((hi[a] - lo[a]) / cell)))
+    return dims
+
+
+@njit(cache=True, inline="always")
+def _cell_of(lo, cell, dims, x, a):
+    c = int((x - lo[a]) / cell)
+    if c < 0:
+        return 0
+    if c >= dims[a]:
+        return dims[a] - 1
+    return c
+
+
+@njit(cache=True)
+def nn_insert(nodes, nxt, head, lo, cell, dims, idx):
+    i = _cell_of(lo, cell, dims, nodes[idx, 0], 0)
+    j = _cell_of(lo, cell, dims, nodes[idx, 1], 1)
+    k = _cell_of(lo, cell, dims, nodes[idx, 2], 2)
+    c = (i * dims[1] + j) * dims[2] + k
+    nxt[idx] = head[c]
+    head[c] = idx
+
+
+@njit(cache=True)
+def _linear_nearest(nodes, n, qx, qy, qz):
+    best = -1
+    bd = np.inf
+    for s in range(n):
+        dx = nodes[s, 0] - qx
+        dy = nodes[s, 1] - qy
+        dz = nodes[s, 2] - qz
+        d = dx * dx + dy * dy + dz * dz
+        if d < bd:
+            bd = d
+            best = s
+    return best
+
+
+@njit(cache=True)
+def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
+    """Index of the tree node nearest to q (ties: the first found)."""
+    if n <= 64:
+        return _linear_nearest(nodes, n, qx, qy, qz)
+    ci = _cell_of(lo, cell, dims, qx, 0)
+    cj = _cell_of(lo, cell, dims, qy, 1)
+    ck = _cell_of(lo, cell, dims, qz, 2)
+    best = -1
+    bd = np.inf
+    rmax = max(dims[0], max(dims[1], dims[2]))
+    scanned = 0
+    for r in range(rmax + 1):
+        # cells of shell r: Chebyshev distance exactly r from (ci, cj, ck)
+        side = 2 * r + 1
+        scanned += side * side * side - (side - 2) ** 3 if r > 0 else 1
+        if scanned > 2 * n:
+            return _linear_nearest(nodes, n, qx, qy, qz)
+        for i in range(max(0, ci - r), min(dims[0] - 1, ci + r) + 1):
+            for j in range(max(0, cj - r), min(dims[1] - 1, cj + r) + 1):
+                on_ij = abs(i - ci) == r or abs(j - cj) == r
+                k = max(0, ck - r)
+                kend = min(dims[2] - 1, ck + r)
+                while k <= kend:
+                    if on_ij or abs(k - ck) == r:
+                        s = head[(i * dims[1] + j) * dims[2] + k]
+                        while s != -1:
+                            dx = nodes[s, 0] - qx
+                            dy = nodes[s, 1] - qy
+                            dz = nodes[s, 2] - qz
+                            d = dx * dx + dy * dy + dz * dz
+                            if d < bd:
+                                bd = d
+                                best = s
+                            s = nxt[s]
+                        k += 1
+                    else:
+                        k = ck + r  # skip the interior of the shell
+        # every node in shell r+1 or beyond is at least r * cell away
+        if best != -1 and bd <= (r * cell) * (r * cell):
+            return best
+    return best
+
+
+@njit(cache=True)
+def sample_uniform(lo, hi, out):
+    for a in range(3):
+        out[a] = lo[a] + np.random.random() * (hi[a] - lo[a])
+
+
+@njit(cache=True)
+def dist(ax, ay, az, bx, by, bz):
+    return np.sqrt((ax - bx) ** 2 + (ay - by) ** 2 + (az - bz) ** 2)
+
+
+@njit(cache=True)
+def try_reach_goal(cm, nodes, parent, n, nxt, head, lo, cell, dims, new, goal, thr):
+    """The goal test shared by the RRT family: when node ``new`` is within ``thr`` of the
+    goal and sees it, append the goal as a node.  Returns the goal's index or -1."""
+    d = dist(nodes[new, 0], nodes[new, 1], nodes[new, 2], goal[0], goal[1], goal[2])
+    if d > thr:
+        return -1
+    if d == 0.0:
+        return new
+    if not segment_free(cm, nodes[new, 0], nodes[new, 1], nodes[new, 2], goal[0], goal[1], goal[2]):
+        return -1
+    nodes[n, 0] = goal[0]
+    nodes[n, 1] = goal[1]
+    nodes[n, 2] = goal[2]
+    parent[n] = new
+    nn_insert(nodes, nxt, head, lo, cell, dims, n)
+    return n
+
+
+def trace_path(nodes: np.ndarray, parent: np.ndarray, leaf: int) -> np.ndarray:
+    """Root-to-leaf path of a tree stored in flat arrays."""
+    idx = []
+    while leaf != -1:
+        idx.append(leaf)
+        leaf = int(parent[leaf])
+    return nodes[idx[::-1]].copy()

@@ -1,0 +1,256 @@
+"""dRRT, the paper's improved RRT: target bias (eq. 1), dynamic step size (eq. 2) and
+detour priority; the cubic B-spline smoothing is applied by the front door.
+
+Where the paper is vague, the reading we chose is a named parameter; each is explained,
+with the sentence it interprets, in ``docs/drrt.md``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..errors import InputError
+from ..world.collision import model_bounds, segment_free
+from . import register
+from ._tree import dist, grid_dims, nn_insert, nn_nearest, sample_uniform, try_reach_goal
+from .base import Param, PlannerSpec
+from .rrt import FAILED_LIMIT, NODE_LIMIT, REACHED, tree_output
+
+DETOUR_FRAMES = ("heading", "axes")
+VERTICAL_MODES = ("goal_height", "up", "none")
+AWAY_TESTS = ("lookahead", "none")
+
+
+@njit(cache=True)
+def _add(nodes, parent, nxt, head, lo, cell, dims, n, x, y, z, par):
+    nodes[n, 0] = x
+    nodes[n, 1] = y
+    nodes[n, 2] = z
+    parent[n] = par
+    nn_insert(nodes, nxt, head, lo, cell, dims, n)
+
+
+@njit(cache=True)
+def _novel(nodes, n, nxt, head, lo, cell, dims, px, py, pz, gap):
+    """True when no tree node lies within ``gap`` of p (a detour must lead somewhere new)."""
+    if gap <= 0.0:
+        return True
+    k = nn_nearest(nodes, n, nxt, head, lo, cell, dims, px, py, pz)
+    return dist(nodes[k, 0], nodes[k, 1], nodes[k, 2], px, py, pz) >= gap
+
+
+@njit(cache=True)
+def _detour(cm, nodes, n, nxt, head, lo, cell, dims, near, step2, hx, hy, goal, frame, vertical,
+            gap, out):
+    """Detour priority.  Four horizontal moves of length ``step2`` from ``near`` (forward,
+    back, left, right of the heading (hx, hy), or the world +-x/+-y axes); the free one
+    whose end is closest to the goal wins.  If none is free, one vertical move, up or
+    down according to the goal's height.  A move ending within ``gap`` of an existing
+    node counts as not free: it would only revisit the tree.  Writes the chosen point to ``out``; returns
+    0 for none, 1 for a horizontal detour, 2 for a vertical one."""
+    best = np.inf
+    found = 0
+    for c in range(4):
+        if frame == 0:
+            if c == 0:
+                ux, uy = hx, hy
+            elif c == 1:
+                ux, uy = -hx, -hy
+            elif c == 2:
+                ux, uy = -hy, hx
+            else:
+                ux, uy = hy, -hx
+        else:
+            if c == 0:
+                ux, uy = 1.0, 0.0
+            elif c == 1:
+                ux, uy = -1.0, 0.0
+            elif c == 2:
+                ux, uy = 0.0, 1.0
+            else:
+                ux, uy = 0.0, -1.0
+        px = near[0] + step2 * ux
+        py = near[1] + step2 * uy
+        pz = near[2]
+        d = dist(px, py, pz, goal[0], goal[1], goal[2])
+        if d < best and segment_free(cm, near[0], near[1], near[2], px, py, pz) and _novel(
+                nodes, n, nxt, head, lo, cell, dims, px, py, pz, gap):
+            best = d
+            out[0] = px
+            out[1] = py
+            out[2] = pz
+            found = 1
+    if found or vertical == 2:
+        return found
+    # vertical fallback: climb when the goal is higher (or when told to always climb)
+    sgn = 1.0
+    if vertical == 0 and goal[2] < near[2]:
+        sgn = -1.0
+    pz = near[2] + sgn * step2
+    if segment_free(cm, near[0], near[1], near[2], near[0], near[1], pz) and _novel(
+            nodes, n, nxt, head, lo, cell, dims, near[0], near[1], pz, gap):
+        out[0] = near[0]
+        out[1] = near[1]
+        out[2] = pz
+        return 2
+    return 0
+
+
+@njit(cache=True)
+def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, step_max,
+                dynamic, away_test, lookahead, detour, frame, vertical, novelty, follow, max_nodes,
+                seed):
+    np.random.seed(seed)
+    lo, hi = model_bounds(cm)
+    cell = 2.0 * max(step, step_max)
+    dims = grid_dims(lo, hi, cell)
+    head = np.full(dims[0] * dims[1] * dims[2], -1, np.int64)
+    nodes = np.empty((max_nodes + 1, 3))
+    parent = np.empty(max_nodes + 1, np.int64)
+    nxt = np.empty(max_nodes + 1, np.int64)
+    _add(nodes, parent, nxt, head, lo, cell, dims, 0, start[0], start[1], start[2], -1)
+    n = 1
+    attempts = 0
+    failed = 0
+    g = try_reach_goal(cm, nodes, parent, n, nxt, head, lo, cell, dims, 0, goal, thr)
+    if g != -1:
+        return REACHED, max(n, g + 1), attempts, attempts - failed, nodes, parent, g
+    step2 = step
+    lead = -1  # the node a detour just added: the next goal-directed step starts there
+    s = np.empty(3)
+    p = np.empty(3)
+    while failed < max_failed:
+        if n >= max_nodes:
+            return NODE_LIMIT, n, attempts, attempts - failed, nodes, parent, -1
+        # 1. target bias (eq. 1): the goal with probability P_target, else a uniform sample
+        to_goal = np.random.random() < p_target
+        if to_goal:
+            s[:] = goal
+        else:
+            sample_uniform(lo, hi, s)
+        # 2. nearest tree node (while following a detour: the detour's last node)
+        if to_goal and lead != -1:
+            near = lead
+        else:
+            near = nn_nearest(nodes, n, nxt, head, lo, cell, dims, s[0], s[1], s[2])
+        xn = nodes[near]
+        L = dist(s[0], s[1], s[2], xn[0], xn[1], xn[2])
+        if L == 0.0:
+            continue
+        ux = (s[0] - xn[0]) / L
+        uy = (s[1] - xn[1]) / L
+        uz = (s[2] - xn[2]) / L
+        # 3. steer with the current dynamic step
+        h = min(step2, L)
+        p[0] = xn[0] + h * ux
+        p[1] = xn[1] + h * uy
+        p[2] = xn[2] + h * uz
+        attempts += 1
+        # 4. check the edge
+        if segment_free(cm, xn[0], xn[1], xn[2], p[0], p[1], p[2]):
+            # 5a. dynamic step (eq. 2): grow when the new node is away from obstacles
+            #     (the next, larger step along the same direction would also be free),
+            #     otherwise return to the nominal StepSize
+            if dynamic:
+                grow = False
+                if away_test == 0:
+                    a = lookahead * e * step2
+                    grow = segment_free(cm, p[0], p[1], p[2], p[0] + a * ux, p[1] + a * uy, p[2] + a * uz)
+                step2 = min(step_max, e * step2) if grow else step
+            if near == lead:
+                lead = -1  # the obstacle is passed: back to plain nearest-node growth
+        else:
+            # 5b. collision: shrink the step (eq. 2) ...
+            if dynamic:
+                step2 = max(step_min, step2 / e)
+            # ... and try a detour instead of giving up (detour priority)
+            kind = 0
+            if detour:
+                hx = ux
+                hy = uy
+                hn = np.sqrt(hx * hx + hy * hy)
+                if hn < 1e-12:  # blocked straight up or down: head for the goal instead
+                    hx = goal[0] - xn[0]
+                    hy = goal[1] - xn[1]
+                    hn = np.sqrt(hx * hx + hy * hy)
+                    if hn < 1e-12:
+                        hx, hy, hn = 1.0, 0.0, 1.0
+                kind = _detour(cm, nodes, n, nxt, head, lo, cell, dims, xn, step2, hx / hn, hy / hn,
+                               goal, frame, vertical, novelty * step2, p)
+            if kind == 0:
+                if near == lead:
+                    lead = -1
+                failed += 1
+                continue
+            if follow:
+                lead = n  # the node about to be added
+        # 6. add the new node
+        _add(nodes, parent, nxt, head, lo, cell, dims, n, p[0], p[1], p[2], near)
+        n += 1
+        # 7. goal test
+        g = try_reach_goal(cm, nodes, parent, n, nxt, head, lo, cell, dims, n - 1, goal, thr)
+        if g != -1:
+            return REACHED, max(n, g + 1), attempts, attempts - failed, nodes, parent, g
+    return FAILED_LIMIT, n, attempts, attempts - failed, nodes, parent, -1
+
+
+PARAMS = [
+    Param("step_size", 10.0, float, 0.0, None, doc="nominal StepSize (m); Table 1: 10", low_open=True),
+    Param("goal_threshold", 5.0, float, 0.0, None, doc="goal reached within this distance (m); Table 1: 5"),
+    Param("max_failed", 20000, int, 1, 10_000_000, doc="stop after this many failed extensions; Table 1: 20000"),
+    Param("p_target", 0.9, float, 0.0, 1.0, doc="target-bias probability P_target (eq. 1); Table 1: 0.9"),
+    Param("e", 1.2, float, 1.0, None, doc="step scaling factor e (eq. 2); Table 1: 1.2", low_open=True),
+    Param("step_min", 1.0, float, 0.0, None, doc="StepSize_min (m); Table 1: 1", low_open=True),
+    Param("step_max", 15.0, float, 0.0, None, doc="StepSize_max (m); Table 1: 15", low_open=True),
+    Param("dynamic_step", True, bool, doc="dynamic step size strategy on/off (ablation)"),
+    Param("away_test", "lookahead", str, choices=AWAY_TESTS,
+          doc="'away from obstacles' means: the next, e-times larger step is free ('lookahead')"),
+    Param("lookahead", 1.0, float, 0.0, 100.0, doc="length of the look-ahead test in units of e*StepSize2"),
+    Param("detour", True, bool, doc="detour priority strategy on/off (ablation)"),
+    Param("detour_frame", "heading", str, choices=DETOUR_FRAMES,
+          doc="the four directions: relative to the blocked heading, or the world axes"),
+    Param("vertical", "goal_height", str, choices=VERTICAL_MODES,
+          doc="fallback when no horizontal detour is free: towards the goal's height, always up, or none"),
+    Param("novelty", 0.5, float, 0.0, 1.0,
+          doc="a detour ending within novelty * StepSize2 of a tree node is not taken (0: off)"),
+    Param("detour_follow", True, bool,
+          doc="after a detour, the next goal-directed step starts from the detour node"),
+    Param("max_nodes", 200_000, int, 2, 50_000_000, doc="memory cap on the tree size"),
+]
+
+
+def validate(p: dict) -> None:
+    if p["step_min"] > p["step_max"]:
+        raise InputError(f"drrt: step_min ({p['step_min']}) must not exceed step_max ({p['step_max']})")
+    if not (p["step_min"] <= p["step_size"] <= p["step_max"]):
+        raise InputError(f"drrt: step_size ({p['step_size']}) must lie in [step_min, step_max] = "
+                         f"[{p['step_min']}, {p['step_max']}]")
+
+
+def run_kernel(cm, start, goal, params, seed):
+    return drrt_kernel(
+        cm, start, goal, params["step_size"], params["goal_threshold"], params["max_failed"],
+        params["p_target"], params["e"], params["step_min"], params["step_max"],
+        params["dynamic_step"], AWAY_TESTS.index(params["away_test"]), params["lookahead"],
+        params["detour"], DETOUR_FRAMES.index(params["detour_frame"]),
+        VERTICAL_MODES.index(params["vertical"]), params["novelty"], params["detour_follow"],
+        params["max_nodes"], seed)
+
+
+def solve(problem, params, seed):
+    out = run_kernel(problem.world.model, problem.start, problem.goal, params, seed)
+    return tree_output(*out, failed_msg=f"no path after {params['max_failed']} failed extensions")
+
+
+def warmup():
+    from ..world.city import random_city
+
+    w = random_city(0, size=(100, 100, 100), start=(5, 5, 1), goal=(90, 90, 20))
+    d = {p.name: p.default for p in PARAMS}
+    d["max_failed"] = 10
+    run_kernel(w.model, w.start, w.goal, d, 0)
+
+
+register(PlannerSpec("drrt", solve, PARAMS, "dRRT: the paper's improved RRT (target bias, dynamic step, "
+                     "detour priority, B-spline smoothing)", paper=True, warmup=warmup, validate=validate))

@@ -1,0 +1,87 @@
+"""Cubic B-spline smoothing that never cuts a corner into a building.
+
+The raw waypoints are the control points of a clamped cubic B-spline (paper eq. 3,
+k = 3), so the curve starts at the start and ends at the goal.  The curve is sampled
+``samples_per_span`` times per knot span (knots included) and the samples form the
+smoothed polyline, which is what a vehicle would fly and what is collision-checked.
+
+Repair: a cubic span lies in the convex hull of its four control points; repeating a
+control point pulls the curve towards it, and a control point repeated three times is
+interpolated with straight pieces on either side.  So when a sampled chord enters an
+obstacle, the multiplicity of the control points supporting that span is raised (up to
+three) and the curve re-sampled.  With every control point tripled the curve is the raw
+polyline itself, which is free; if round-off still leaves a chord in collision, the
+smoother returns the raw polyline.  A colliding smoothed path is never returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+
+@dataclass
+class SmoothingInfo:
+    repaired: bool = False  # at least one repair round was needed
+    rounds: int = 0  # repair rounds used
+    raised: int = 0  # control points whose multiplicity was raised
+    fallback: bool = False  # the raw polyline was returned
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _dedupe(path: np.ndarray) -> np.ndarray:
+    keep = np.ones(len(path), bool)
+    keep[1:] = np.any(np.diff(path, axis=0) != 0.0, axis=1)
+    return path[keep]
+
+
+def _evaluate(ctrl: np.ndarray, samples_per_span: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sample the clamped cubic B-spline of ``ctrl``; also return each chord's span."""
+    n = len(ctrl)
+    k = 3
+    spans = n - k
+    inner = np.arange(1, spans) / spans
+    t = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
+    u = np.linspace(0.0, 1.0, spans * samples_per_span + 1)
+    pts = BSpline(t, ctrl, k, extrapolate=False)(u)
+    pts[0] = ctrl[0]
+    pts[-1] = ctrl[-1]
+    chord_span = np.minimum(np.arange(len(u) - 1) // samples_per_span, spans - 1)
+    return pts, chord_span
+
+
+def bspline_smooth(world, path, samples_per_span: int = 8, max_rounds: int = 8):
+    """Smooth ``path`` (N x 3) in ``world``; returns (smoothed (M x 3), SmoothingInfo)."""
+    info = SmoothingInfo()
+    raw = _dedupe(np.asarray(path, float).reshape(-1, 3))
+    if len(raw) < 3:
+        return raw.copy(), info
+    mult = np.ones(len(raw), np.int64)
+    for rnd in range(max_rounds + 1):
+        ctrl_idx = np.repeat(np.arange(len(raw)), mult)
+        ctrl = raw[ctrl_idx]
+        if len(ctrl) < 4:  # a cubic needs four control points: the quadratic case is a line
+            ctrl_idx = np.repeat(ctrl_idx, 2)
+            ctrl = raw[ctrl_idx]
+        pts, chord_span = _evaluate(ctrl, samples_per_span)
+        ok = world.segments_free(pts[:-1], pts[1:])
+        if ok.all():
+            info.rounds = rnd
+            return pts, info
+        info.repaired = True
+        if rnd == max_rounds:
+            break
+        bad_spans = np.unique(chord_span[~ok])
+        support = np.unique(ctrl_idx[(bad_spans[:, None] + np.arange(4)[None, :]).ravel()])
+        room = support[mult[support] < 3]
+        if room.size == 0:
+            break  # already the polyline there: only round-off is left
+        mult[room] += 1
+        info.raised += int(room.size)
+    info.rounds = max_rounds
+    info.fallback = True
+    return raw.copy(), info

@@ -1,0 +1,8 @@
+"""Worlds: bounds and obstacles, their file formats and generators."""
+
+from .city import PAPER_GOAL, PAPER_START, paper_city, random_city
+from .io import load_world, register_reader
+from .model import Box, Prism, VoxelGrid, World
+
+__all__ = ["World", "Box", "Prism", "VoxelGrid", "load_world", "register_reader", "paper_city",
+           "random_city", "PAPER_START", "PAPER_GOAL"]

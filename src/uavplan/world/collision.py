@@ -1,0 +1,567 @@
+"""Compiled collision queries: the only geometry the planners ever see.
+
+A :class:`CollisionModel` is a flat tuple of arrays (so that numba can take it as
+one argument and cache the compiled code on disk) describing
+
+* the world bounds (a closed box: points on the boundary are inside),
+* axis-aligned boxes, ``[x0, y0, z0, x1, y1, z1]`` each,
+* vertical prisms: a footprint of one or more rings (even-odd rule, so a second ring
+  is a hole) extruded from ``zmin`` to ``zmax``,
+* an optional voxel occupancy grid (Moving AI maps, rasterised worlds),
+* a uniform 2D grid over the XY plane that lists, for every cell, the boxes and prisms
+  whose (margin-inflated) footprint bounding box overlaps it.
+
+Obstacles are *closed* solids in the product contract: a path may touch a face but
+never enter the interior.  The kernels answer the planning question conservatively:
+they inflate every obstacle by ``margin`` (default 1e-6 m) so that floating-point
+round-off can never turn an interior crossing into "free".  A path accepted here is
+therefore also accepted by an exact (rational arithmetic) test against the
+un-inflated solids, which is what the test-suite checks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# The model is a pair ``(F, I)`` of flat buffers, float64 and int64.  Passing a tuple of
+# many arrays to a compiled function costs ~20 ns per array per call (reference counts
+# and struct copies), which dominated the planners' inner loops; two buffers keep a query
+# call cheap.  The offsets below say where each part lives.
+#
+# F: lo(3) hi(3) margin ix_cell ix_org(2) vox_org(3) vox_res | boxes (6 per box)
+#    | prism z (2 per prism) | prism footprint bbox (4 per prism) | ring vertices (2 each)
+# I: the header below | index CSR start (nx*ny+1) | index items | prism ring start (P+1)
+#    | ring vertex start (R+1) | voxel bitset (64 voxels per word)
+F_LO, F_HI, F_MARGIN, F_CELL, F_IXORG, F_VOXORG, F_VOXRES, F_HEADER = 0, 3, 6, 7, 8, 10, 13, 16
+(I_NBOX, I_NPRISM, I_NX, I_NY, I_IXSTART, I_IXITEMS, I_RINGSTART, I_RINGVSTART, I_VX, I_VY, I_VZ,
+ I_VBITS, I_BOXES, I_PZ, I_PBBOX, I_VERTS) = range(16)
+I_HEADER = 16
+
+
+def CollisionModel(F: np.ndarray, I: np.ndarray):  # noqa: N802 - reads like a type
+    """The compiled-query form of a world: ``(F, I)``, see the layout above."""
+    return (np.ascontiguousarray(F, np.float64), np.ascontiguousarray(I, np.int64))
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+@njit(cache=True, inline="always")
+def _in_bounds(F, x, y, z):
+    return F[0] <= x <= F[3] and F[1] <= y <= F[4] and F[2] <= z <= F[5]
+
+
+@njit(cache=True, inline="always")
+def _segment_hits_open_box(px, py, pz, dx, dy, dz, x0, y0, z0, x1, y1, z1):
+    """True when p + t d, t in [0, 1], meets the *open* box (x0, x1) x (y0, y1) x (z0, z1).
+
+    Slab method with strict inequalities: the set of t inside every open slab is an
+    open interval, intersected with the closed [0, 1]; it is non-empty iff its lower
+    end is strictly below its upper end.  A zero direction component needs the start
+    strictly inside that slab.
+    """
+    t0 = 0.0
+    t1 = 1.0
+    # x slab
+    if dx == 0.0:
+        if px <= x0 or px >= x1:
+            return False
+    else:
+        ta = (x0 - px) / dx
+        tb = (x1 - px) / dx
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+        if t0 >= t1:
+            return False
+    # y slab
+    if dy == 0.0:
+        if py <= y0 or py >= y1:
+            return False
+    else:
+        ta = (y0 - py) / dy
+        tb = (y1 - py) / dy
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+        if t0 >= t1:
+            return False
+    # z slab
+    if dz == 0.0:
+        if pz <= z0 or pz >= z1:
+            return False
+    else:
+        ta = (z0 - pz) / dz
+        tb = (z1 - pz) / dz
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+        if t0 >= t1:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _point_in_rings(F, I, k, x, y):
+    """Even-odd point-in-polygon over all rings of prism k (boundary: either side)."""
+    inside = False
+    rs = I[I_RINGSTART]
+    rv = I[I_RINGVSTART]
+    ov = I[I_VERTS]
+    for r in range(I[rs + k], I[rs + k + 1]):
+        a = I[rv + r]
+        b = I[rv + r + 1]
+        n = b - a
+        for i in range(n):
+            xi = F[ov + 2 * (a + i)]
+            yi = F[ov + 2 * (a + i) + 1]
+            j = a + (i + 1) % n
+            xj = F[ov + 2 * j]
+            yj = F[ov + 2 * j + 1]
+            if (yi > y) != (yj > y):
+                xc = xi + (y - yi) * (xj - xi) / (yj - yi)
+                if x < xc:
+                    inside = not inside
+    return inside
+
+
+@njit(cache=True, inline="always")
+def _pt_seg_dist2(px, py, ax, ay, bx, by):
+    ux = bx - ax
+    uy = by - ay
+    L = ux * ux + uy * uy
+    t = 0.0
+    if L > 0.0:
+        t = ((px - ax) * ux + (py - ay) * uy) / L
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+    ex = ax + t * ux - px
+    ey = ay + t * uy - py
+    return ex * ex + ey * ey
+
+
+@njit(cache=True)
+def _seg_seg_dist2_2d(ax, ay, bx, by, cx, cy, dx, dy):
+    """Squared distance between 2D segments ab and cd (0 when they cross)."""
+    o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if ((o1 > 0.0 and o2 < 0.0) or (o1 < 0.0 and o2 > 0.0)) and (
+        (o3 > 0.0 and o4 < 0.0) or (o3 < 0.0 and o4 > 0.0)
+    ):
+        return 0.0
+    best = _pt_seg_dist2(ax, ay, cx, cy, dx, dy)
+    v = _pt_seg_dist2(bx, by, cx, cy, dx, dy)
+    if v < best:
+        best = v
+    v = _pt_seg_dist2(cx, cy, ax, ay, bx, by)
+    if v < best:
+        best = v
+    v = _pt_seg_dist2(dx, dy, ax, ay, bx, by)
+    if v < best:
+        best = v
+    return best
+
+
+@njit(cache=True)
+def _prism_crossing_pieces_inside(F, I, k, ax, ay, bx, by):
+    """Zero-margin case: split the 2D segment at its boundary crossings and test the
+    midpoint of every piece (touching the boundary is not a hit)."""
+    rs = I[I_RINGSTART]
+    rv = I[I_RINGVSTART]
+    ov = I[I_VERTS]
+    nedges = I[rv + I[rs + k + 1]] - I[rv + I[rs + k]]
+    ts = np.empty(nedges + 2, dtype=np.float64)
+    nt = 0
+    ts[nt] = 0.0
+    nt += 1
+    ux = bx - ax
+    uy = by - ay
+    for r in range(I[rs + k], I[rs + k + 1]):
+        a = I[rv + r]
+        b = I[rv + r + 1]
+        n = b - a
+        for i in range(n):
+            j = a + (i + 1) % n
+            cx = F[ov + 2 * (a + i)]
+            cy = F[ov + 2 * (a + i) + 1]
+            ex = F[ov + 2 * j] - cx
+            ey = F[ov + 2 * j + 1] - cy
+            den = ux * ey - uy * ex
+            if den != 0.0:
+                t = ((cx - ax) * ey - (cy - ay) * ex) / den
+                s = ((cx - ax) * uy - (cy - ay) * ux) / den
+                if 0.0 < t < 1.0 and 0.0 <= s <= 1.0:
+                    ts[nt] = t
+                    nt += 1
+    ts[nt] = 1.0
+    nt += 1
+    tt = np.sort(ts[:nt])
+    for i in range(nt - 1):
+        if tt[i + 1] > tt[i]:
+            tm = 0.5 * (tt[i] + tt[i + 1])
+            if _point_in_rings(F, I, k, ax + tm * ux, ay + tm * uy):
+                return True
+    return False
+
+
+@njit(cache=True)
+def _segment_hits_prism(F, I, k, px, py, pz, dx, dy, dz):
+    """True when the segment meets prism k inflated by the margin.
+
+    The segment is first clipped to the open (inflated) z slab.  Inside that slab the
+    2D question is: does the clipped XY segment come within ``margin`` of the footprint
+    boundary, or lie inside the footprint?  If it stays farther than the margin from
+    every edge it is either wholly inside or wholly outside, so one midpoint test
+    settles it.
+    """
+    m = F[F_MARGIN]
+    oz = I[I_PZ]
+    ob = I[I_PBBOX]
+    z0 = F[oz + 2 * k] - m
+    z1 = F[oz + 2 * k + 1] + m
+    t0 = 0.0
+    t1 = 1.0
+    if dz == 0.0:
+        if pz <= z0 or pz >= z1:
+            return False
+    else:
+        ta = (z0 - pz) / dz
+        tb = (z1 - pz) / dz
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+        if t0 >= t1:
+            return False
+    ax = px + t0 * dx
+    ay = py + t0 * dy
+    bx = px + t1 * dx
+    by = py + t1 * dy
+    # cheap reject on the inflated footprint bbox
+    if max(ax, bx) <= F[ob + 4 * k] - m or min(ax, bx) >= F[ob + 4 * k + 2] + m:
+        return False
+    if max(ay, by) <= F[ob + 4 * k + 1] - m or min(ay, by) >= F[ob + 4 * k + 3] + m:
+        return False
+    if m == 0.0:
+        return _prism_crossing_pieces_inside(F, I, k, ax, ay, bx, by)
+    m2 = m * m
+    rs = I[I_RINGSTART]
+    rv = I[I_RINGVSTART]
+    ov = I[I_VERTS]
+    for r in range(I[rs + k], I[rs + k + 1]):
+        a = I[rv + r]
+        b = I[rv + r + 1]
+        n = b - a
+        for i in range(n):
+            j = a + (i + 1) % n
+            d2 = _seg_seg_dist2_2d(ax, ay, bx, by, F[ov + 2 * (a + i)], F[ov + 2 * (a + i) + 1],
+                                   F[ov + 2 * j], F[ov + 2 * j + 1])
+            if d2 < m2:
+                return True  # within the margin of the footprint boundary
+    # farther than the margin from every edge: wholly inside or wholly outside
+    return _point_in_rings(F, I, k, 0.5 * (ax + bx), 0.5 * (ay + by))
+
+
+@njit(cache=True, inline="always")
+def _item_hits(F, I, item, px, py, pz, dx, dy, dz):
+    nb = I[I_NBOX]
+    if item < nb:
+        m = F[F_MARGIN]
+        o = I[I_BOXES] + 6 * item
+        return _segment_hits_open_box(px, py, pz, dx, dy, dz, F[o] - m, F[o + 1] - m, F[o + 2] - m,
+                                      F[o + 3] + m, F[o + 4] + m, F[o + 5] + m)
+    return _segment_hits_prism(F, I, item - nb, px, py, pz, dx, dy, dz)
+
+
+# ----------------------------------------------------------------------- index traversal
+
+
+@njit(cache=True, inline="always")
+def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
+    """Test the segment against every indexed obstacle in the XY cells it crosses.
+
+    Column sweep: for each index column between the segment's x extent, the segment's
+    y range inside that column (padded by a small slack) gives the rows to visit.  It
+    visits a superset of the cells a DDA would, with no corner cases at cell borders.
+    """
+    nx = I[I_NX]
+    ny = I[I_NY]
+    if nx == 0 or ny == 0:
+        return True
+    cell = F[F_CELL]
+    ox = F[F_IXORG]
+    oy = F[F_IXORG + 1]
+    st = I[I_IXSTART]
+    it = I[I_IXITEMS]
+    dx = qx - px
+    dy = qy - py
+    dz = qz - pz
+    slack = 1e-9 * cell + F[F_MARGIN]
+    xa = min(px, qx)
+    xb = max(px, qx)
+    i0 = int(np.floor((xa - slack - ox) / cell))
+    i1 = int(np.floor((xb + slack - ox) / cell))
+    if i0 < 0:
+        i0 = 0
+    if i1 > nx - 1:
+        i1 = nx - 1
+    for i in range(i0, i1 + 1):
+        # x range of this column clipped to the segment, then the y range there
+        cx0 = ox + i * cell - slack
+        cx1 = ox + (i + 1) * cell + slack
+        if dx != 0.0:
+            ta = (max(cx0, xa) - px) / dx
+            tb = (min(cx1, xb) - px) / dx
+            ta = min(max(ta, 0.0), 1.0)
+            tb = min(max(tb, 0.0), 1.0)
+            ya = py + ta * dy
+            yb = py + tb * dy
+        else:
+            ya = py
+            yb = qy
+        if ya > yb:
+            ya, yb = yb, ya
+        j0 = int(np.floor((ya - slack - oy) / cell))
+        j1 = int(np.floor((yb + slack - oy) / cell))
+        if j0 < 0:
+            j0 = 0
+        if j1 > ny - 1:
+            j1 = ny - 1
+        for j in range(j0, j1 + 1):
+            c = i * ny + j
+            for s in range(I[st + c], I[st + c + 1]):
+                if _item_hits(F, I, I[it + s], px, py, pz, dx, dy, dz):
+                    return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _voxel_blocked(I, ob, Y, Z, i, j, k):
+    lin = (i * Y + j) * Z + k
+    return (I[ob + (lin >> 6)] >> (lin & 63)) & 1
+
+
+@njit(cache=True)
+def _voxel_segment_free(F, I, px, py, pz, qx, qy, qz):
+    """Exact voxel traversal: every blocked voxel whose (inflated) cube the segment could
+    reach is visited by a conservative x/y/z column sweep and tested as an open box."""
+    X = I[I_VX]
+    Y = I[I_VY]
+    Z = I[I_VZ]
+    ob = I[I_VBITS]
+    r = F[F_VOXRES]
+    m = F[F_MARGIN]
+    o0 = F[F_VOXORG]
+    o1 = F[F_VOXORG + 1]
+    o2 = F[F_VOXORG + 2]
+    dx = qx - px
+    dy = qy - py
+    dz = qz - pz
+    slack = 1e-9 * r + m
+    i0 = max(0, int(np.floor((min(px, qx) - slack - o0) / r)))
+    i1 = min(X - 1, int(np.floor((max(px, qx) + slack - o0) / r)))
+    for i in range(i0, i1 + 1):
+        # parameter range of the segment inside this (padded) x column
+        ta = 0.0
+        tb = 1.0
+        if dx != 0.0:
+            ua = (o0 + i * r - slack - px) / dx
+            ub = (o0 + (i + 1) * r + slack - px) / dx
+            if ua > ub:
+                ua, ub = ub, ua
+            ta = max(ta, ua)
+            tb = min(tb, ub)
+            if ta > tb:
+                continue
+        ya = py + ta * dy
+        yb = py + tb * dy
+        if ya > yb:
+            ya, yb = yb, ya
+        j0 = max(0, int(np.floor((ya - slack - o1) / r)))
+        j1 = min(Y - 1, int(np.floor((yb + slack - o1) / r)))
+        for j in range(j0, j1 + 1):
+            sa = ta
+            sb = tb
+            if dy != 0.0:
+                ua = (o1 + j * r - slack - py) / dy
+                ub = (o1 + (j + 1) * r + slack - py) / dy
+                if ua > ub:
+                    ua, ub = ub, ua
+                sa = max(sa, ua)
+                sb = min(sb, ub)
+                if sa > sb:
+                    continue
+            za = pz + sa * dz
+            zb = pz + sb * dz
+            if za > zb:
+                za, zb = zb, za
+            k0 = max(0, int(np.floor((za - slack - o2) / r)))
+            k1 = min(Z - 1, int(np.floor((zb + slack - o2) / r)))
+            for k in range(k0, k1 + 1):
+                if _voxel_blocked(I, ob, Y, Z, i, j, k):
+                    x0 = o0 + i * r
+                    y0 = o1 + j * r
+                    z0 = o2 + k * r
+                    if _segment_hits_open_box(px, py, pz, dx, dy, dz, x0 - m, y0 - m, z0 - m,
+                                              x0 + r + m, y0 + r + m, z0 + r + m):
+                        return False
+    return True
+
+
+# ------------------------------------------------------------------------- public kernels
+
+
+@njit(cache=True, inline="always")
+def segment_free(cm, px, py, pz, qx, qy, qz):
+    """True when the closed segment pq lies in the bounds and enters no obstacle."""
+    F, I = cm
+    if not (_in_bounds(F, px, py, pz) and _in_bounds(F, qx, qy, qz)):
+        return False
+    if not _index_segment_free(F, I, px, py, pz, qx, qy, qz):
+        return False
+    if I[I_VX] == 0:
+        return True
+    return _voxel_segment_free(F, I, px, py, pz, qx, qy, qz)
+
+
+@njit(cache=True, inline="always")
+def point_free(cm, x, y, z):
+    """True when the point lies in the bounds and inside no (inflated) obstacle."""
+    return segment_free(cm, x, y, z, x, y, z)
+
+
+@njit(cache=True)
+def segments_free_batch(cm, P, Q, out):
+    for i in range(P.shape[0]):
+        out[i] = segment_free(cm, P[i, 0], P[i, 1], P[i, 2], Q[i, 0], Q[i, 1], Q[i, 2])
+
+
+@njit(cache=True)
+def points_free_batch(cm, P, out):
+    for i in range(P.shape[0]):
+        out[i] = point_free(cm, P[i, 0], P[i, 1], P[i, 2])
+
+
+@njit(cache=True)
+def polyline_first_collision(cm, path):
+    """Index i of the first segment path[i] -> path[i+1] that is not free, or -1."""
+    n = path.shape[0]
+    if n == 1:
+        if point_free(cm, path[0, 0], path[0, 1], path[0, 2]):
+            return -1
+        return 0
+    for i in range(n - 1):
+        if not segment_free(cm, path[i, 0], path[i, 1], path[i, 2],
+                            path[i + 1, 0], path[i + 1, 1], path[i + 1, 2]):
+            return i
+    return -1
+
+
+# ------------------------------------------------------------------------- building models
+
+
+def build_index(bbox2d: np.ndarray, lo, hi, margin: float, cell: float | None = None):
+    """CSR uniform XY grid over the bounds listing the items whose inflated 2D bbox
+    overlaps each cell.  ``bbox2d`` is (K, 4): xmin, ymin, xmax, ymax per item.
+    Returns (origin (2,), cell, dims (2,), start, items)."""
+    K = bbox2d.shape[0]
+    ext = np.asarray(hi[:2], float) - np.asarray(lo[:2], float)
+    org = np.asarray(lo[:2], float)
+    if K == 0:
+        return org, 1.0, np.zeros(2, np.int64), np.zeros(1, np.int64), np.zeros(0, np.int64)
+    if cell is None:
+        sizes = np.maximum(bbox2d[:, 2:] - bbox2d[:, :2], 1e-9)
+        # about one footprint per cell keeps both the cell count and the items per cell small
+        cell = float(np.median(sizes)) * 1.5
+        cell = max(cell, float(np.sqrt(ext[0] * ext[1] / 4_000_000.0)), 1e-3)  # <= ~4M cells
+    dims = np.maximum(np.ceil(ext / cell).astype(np.int64), 1)
+    slack = 1e-9 * cell + margin
+    i0 = np.clip(np.floor((bbox2d[:, 0] - slack - org[0]) / cell), 0, dims[0] - 1).astype(np.int64)
+    i1 = np.clip(np.floor((bbox2d[:, 2] + slack - org[0]) / cell), 0, dims[0] - 1).astype(np.int64)
+    j0 = np.clip(np.floor((bbox2d[:, 1] - slack - org[1]) / cell), 0, dims[1] - 1).astype(np.int64)
+    j1 = np.clip(np.floor((bbox2d[:, 3] + slack - org[1]) / cell), 0, dims[1] - 1).astype(np.int64)
+    cells_l = []
+    items_l = []
+    for k in range(K):
+        ii, jj = np.meshgrid(np.arange(i0[k], i1[k] + 1), np.arange(j0[k], j1[k] + 1), indexing="ij")
+        c = (ii * dims[1] + jj).ravel()
+        cells_l.append(c)
+        items_l.append(np.full(c.size, k, np.int64))
+    cells = np.concatenate(cells_l)
+    items = np.concatenate(items_l)
+    order = np.argsort(cells, kind="stable")
+    counts = np.bincount(cells, minlength=int(dims[0] * dims[1]))
+    start = np.zeros(counts.size + 1, np.int64)
+    np.cumsum(counts, out=start[1:])
+    return org, float(cell), dims, start, items[order]
+
+
+def pack_bits(occ: np.ndarray) -> np.ndarray:
+    """Voxel occupancy (X, Y, Z) -> int64 words, bit (lin & 63) of word lin >> 6."""
+    flat = np.ascontiguousarray(occ, dtype=bool).ravel()
+    nw = (flat.size + 63) // 64
+    padded = np.zeros(nw * 64, bool)
+    padded[: flat.size] = flat
+    bits = np.packbits(padded.reshape(nw, 64)[:, ::-1], axis=1, bitorder="big")
+    return bits.view(">u8").astype(np.uint64).view(np.int64).reshape(nw)
+
+
+def build_model(lo, hi, margin, boxes, prism_z, prism_bbox, ring_start, ring_vstart, verts,
+                voxel_occ=None, voxel_origin=None, voxel_res=1.0):
+    """Pack a world's geometry into the (F, I) buffers the kernels read."""
+    boxes = np.asarray(boxes, float).reshape(-1, 6)
+    P = len(prism_z)
+    bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], np.asarray(prism_bbox, float).reshape(-1, 4)])
+    org, cell, dims, start, items = build_index(bb2, lo, hi, margin)
+    head_f = np.zeros(F_HEADER)
+    head_f[F_LO:F_LO + 3] = lo
+    head_f[F_HI:F_HI + 3] = hi
+    head_f[F_MARGIN] = margin
+    head_f[F_CELL] = cell
+    head_f[F_IXORG:F_IXORG + 2] = org
+    if voxel_occ is not None:
+        head_f[F_VOXORG:F_VOXORG + 3] = voxel_origin
+        head_f[F_VOXRES] = voxel_res
+        vshape = voxel_occ.shape
+        vbits = pack_bits(voxel_occ)
+    else:
+        head_f[F_VOXRES] = 1.0
+        vshape = (0, 0, 0)
+        vbits = np.zeros(0, np.int64)
+    fparts = [head_f, boxes.ravel(), np.asarray(prism_z, float).ravel(),
+              np.asarray(prism_bbox, float).ravel(), np.asarray(verts, float).ravel()]
+    f_off = np.cumsum([0] + [len(x) for x in fparts])
+    iparts = [np.zeros(I_HEADER, np.int64), start, items, np.asarray(ring_start, np.int64),
+              np.asarray(ring_vstart, np.int64), vbits]
+    i_off = np.cumsum([0] + [len(x) for x in iparts])
+    I = np.concatenate(iparts).astype(np.int64)
+    I[I_NBOX] = len(boxes)
+    I[I_NPRISM] = P
+    I[I_NX], I[I_NY] = dims
+    I[I_IXSTART], I[I_IXITEMS], I[I_RINGSTART], I[I_RINGVSTART], I[I_VBITS] = i_off[1:6]
+    I[I_VX], I[I_VY], I[I_VZ] = vshape
+    I[I_BOXES], I[I_PZ], I[I_PBBOX], I[I_VERTS] = f_off[1:5]
+    return CollisionModel(np.concatenate(fparts), I)
+
+
+@njit(cache=True)
+def model_bounds(cm):
+    """(lo, hi) of the bounds, as fresh arrays."""
+    F = cm[0]
+    return F[F_LO:F_LO + 3].copy(), F[F_HI:F_HI + 3].copy()

@@ -1,0 +1,47 @@
+"""Reading worlds from files.  Readers register by file suffix, so new formats
+(Moving AI ``.3dmap``, imported cities) plug in without touching callers."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable
+
+from ..errors import InputError
+from .model import World
+
+_READERS: dict[str, Callable[[Path], World]] = {}
+
+
+def register_reader(suffix: str, func: Callable[[Path], World]) -> None:
+    """Register ``func(path) -> World`` for files ending in ``suffix`` (e.g. ".3dmap")."""
+    _READERS[suffix.lower()] = func
+
+
+def _read_world_json(path: Path) -> World:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    return World.from_dict(d, where=str(path))
+
+
+register_reader(".json", _read_world_json)
+
+
+def load_world(path) -> World:
+    """Load a world file: ``uavplan.world/1`` JSON, or any registered format."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a world file")
+    name = path.name.lower()
+    for suffix in sorted(_READERS, key=len, reverse=True):
+        if name.endswith(suffix):
+            return _READERS[suffix](path)
+    raise InputError(f"{path}: unknown world format (known suffixes: {', '.join(sorted(_READERS))})")

@@ -1,0 +1,403 @@
+"""The :class:`World`: bounds, obstacles, and the questions planners may ask of them.
+
+Planners never look at obstacles.  They ask ``point_free`` / ``segment_free`` (or, in
+compiled code, the kernels of :mod:`uavplan.world.collision` on ``world.model``).  New
+obstacle kinds are added here and in the kernels, never in a planner.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from . import collision as C
+
+FORMAT = "uavplan.world/1"
+DEFAULT_MARGIN = 1e-6
+
+
+def _vec3(v, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be three numbers, got {v!r}") from None
+    if a.size != 3:
+        raise InputError(f"{what} must be three numbers, got {v!r}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{what} must be finite, got {v!r}")
+    return a
+
+
+@dataclass(frozen=True)
+class Box:
+    """A closed axis-aligned box ``[lo, hi]``."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def __post_init__(self):
+        lo = _vec3(self.lo, "box min")
+        hi = _vec3(self.hi, "box max")
+        if np.any(hi <= lo):
+            raise InputError(f"box max must exceed min on every axis, got min {lo.tolist()} max {hi.tolist()}")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+
+    def to_dict(self) -> dict:
+        return {"type": "box", "min": self.lo.tolist(), "max": self.hi.tolist()}
+
+    @property
+    def bbox(self):
+        return self.lo, self.hi
+
+
+def _ring_area2(r: np.ndarray) -> float:
+    x, y = r[:, 0], r[:, 1]
+    return float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _segments_cross(a, b, c, d) -> bool:
+    def orient(p, q, r):
+        v = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+        return (v > 0) - (v < 0)
+
+    o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+    if o1 != o2 and o3 != o4 and 0 not in (o1, o2, o3, o4):
+        return True
+
+    def on(p, q, r):  # r on segment pq (collinear assumed)
+        return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+
+    return (o1 == 0 and on(a, b, c)) or (o2 == 0 and on(a, b, d)) or (o3 == 0 and on(c, d, a)) or (
+        o4 == 0 and on(c, d, b)
+    )
+
+
+def ring_is_simple(r: np.ndarray) -> bool:
+    """True when no two non-adjacent edges of the closed ring touch (O(n^2), n small)."""
+    n = len(r)
+    if n > 2000:  # too large to check cheaply; callers repair such rings with shapely
+        return True
+    for i in range(n):
+        a, b = r[i], r[(i + 1) % n]
+        for j in range(i + 1, n):
+            if j == i or (j + 1) % n == i or (i + 1) % n == j:
+                continue
+            if _segments_cross(a, b, r[j], r[(j + 1) % n]):
+                return False
+    return True
+
+
+@dataclass(frozen=True)
+class Prism:
+    """A vertical prism: footprint ``rings`` (first the outer ring, then holes; even-odd
+    rule) extruded from ``zmin`` to ``zmax``.  Closed, like a box."""
+
+    rings: tuple
+    zmin: float
+    zmax: float
+
+    def __post_init__(self):
+        rings = []
+        for k, r in enumerate(self.rings):
+            try:
+                a = np.asarray(r, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"prism ring {k} must be a list of [x, y] pairs") from None
+            if a.ndim != 2 or a.shape[1] != 2:
+                raise InputError(f"prism ring {k} must be a list of [x, y] pairs")
+            if not np.all(np.isfinite(a)):
+                raise InputError(f"prism ring {k} has a non-finite coordinate")
+            if len(a) >= 2 and np.array_equal(a[0], a[-1]):
+                a = a[:-1]  # closed rings (GeoJSON style) are accepted
+            # drop consecutive duplicate vertices
+            keep = np.ones(len(a), bool)
+            keep[1:] = np.any(a[1:] != a[:-1], axis=1)
+            a = a[keep]
+            if len(a) < 3 or abs(_ring_area2(a)) <= 0.0:
+                raise InputError(f"prism ring {k} needs at least 3 distinct vertices and a non-zero area")
+            if not ring_is_simple(a):
+                raise InputError(f"prism ring {k} intersects itself")
+            rings.append(a)
+        if not rings:
+            raise InputError("a prism needs a footprint")
+        try:
+            zmin, zmax = float(self.zmin), float(self.zmax)
+        except (TypeError, ValueError):
+            raise InputError("prism zmin/zmax must be numbers") from None
+        if not (math.isfinite(zmin) and math.isfinite(zmax)) or zmax <= zmin:
+            raise InputError(f"prism needs finite zmin < zmax, got {self.zmin!r}, {self.zmax!r}")
+        object.__setattr__(self, "rings", tuple(rings))
+        object.__setattr__(self, "zmin", zmin)
+        object.__setattr__(self, "zmax", zmax)
+
+    @property
+    def footprint(self) -> np.ndarray:
+        return self.rings[0]
+
+    @property
+    def bbox(self):
+        allv = np.concatenate(self.rings)
+        lo = np.array([allv[:, 0].min(), allv[:, 1].min(), self.zmin])
+        hi = np.array([allv[:, 0].max(), allv[:, 1].max(), self.zmax])
+        return lo, hi
+
+    def to_dict(self) -> dict:
+        d = {"type": "prism", "footprint": self.rings[0].tolist(), "zmin": self.zmin, "zmax": self.zmax}
+        if len(self.rings) > 1:
+            d["holes"] = [r.tolist() for r in self.rings[1:]]
+        return d
+
+
+@dataclass
+class VoxelGrid:
+    """Occupancy grid: ``occ[i, j, k]`` true means the closed cube
+    ``origin + res * [i, i+1] x [j, j+1] x [k, k+1]`` is blocked."""
+
+    occ: np.ndarray
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    res: float = 1.0
+
+    def __post_init__(self):
+        self.occ = np.ascontiguousarray(self.occ, dtype=np.uint8)
+        if self.occ.ndim != 3:
+            raise InputError("voxel grid must be 3D")
+        self.origin = _vec3(self.origin, "voxel origin")
+        self.res = float(self.res)
+        if not (self.res > 0 and math.isfinite(self.res)):
+            raise InputError("voxel size must be positive")
+
+    @property
+    def shape(self):
+        return self.occ.shape
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.origin + self.res * np.asarray(self.occ.shape, float)
+
+
+class World:
+    """Bounds plus obstacles; answers whether points and segments are free.
+
+    ``bounds`` is a closed box that every point of a path must stay in.  Obstacles are
+    closed :class:`Box` and :class:`Prism` solids and, optionally, one
+    :class:`VoxelGrid`.  ``start``/``goal`` are an optional default task,
+    ``origin`` an optional geo-reference ``{"lat", "lon", "alt_m"}`` of (0, 0, 0).
+    """
+
+    def __init__(
+        self,
+        bounds_min: Sequence[float],
+        bounds_max: Sequence[float],
+        obstacles: Iterable = (),
+        voxels: VoxelGrid | None = None,
+        start=None,
+        goal=None,
+        origin: dict | None = None,
+        meta: dict | None = None,
+        margin: float = DEFAULT_MARGIN,
+    ):
+        self.lo = _vec3(bounds_min, "bounds min")
+        self.hi = _vec3(bounds_max, "bounds max")
+        if np.any(self.hi <= self.lo):
+            raise InputError("bounds max must exceed bounds min on every axis")
+        self.obstacles = list(obstacles)
+        for ob in self.obstacles:
+            if not isinstance(ob, (Box, Prism)):
+                raise InputError(f"unknown obstacle {ob!r}")
+        self.voxels = voxels
+        self.start = None if start is None else _vec3(start, "start")
+        self.goal = None if goal is None else _vec3(goal, "goal")
+        self.origin = dict(origin) if origin else None
+        self.meta = dict(meta or {})
+        self.margin = float(margin)
+        if not (self.margin >= 0 and math.isfinite(self.margin)):
+            raise InputError("margin must be a non-negative number")
+        self._model = None
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def boxes(self) -> np.ndarray:
+        """(N, 6) array of the box obstacles: x0, y0, z0, x1, y1, z1."""
+        bs = [np.concatenate([b.lo, b.hi]) for b in self.obstacles if isinstance(b, Box)]
+        return np.array(bs, float).reshape(-1, 6)
+
+    @property
+    def prisms(self) -> list:
+        return [p for p in self.obstacles if isinstance(p, Prism)]
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.hi - self.lo
+
+    def __repr__(self):
+        v = "" if self.voxels is None else f", voxels={self.voxels.shape}"
+        return (f"World(bounds={self.lo.tolist()}..{self.hi.tolist()}, boxes={len(self.boxes)}, "
+                f"prisms={len(self.prisms)}{v})")
+
+    @property
+    def model(self):
+        """The compiled-query form of this world (built once, then cached)."""
+        if self._model is None:
+            self._model = self._build_model()
+        return self._model
+
+    def _build_model(self):
+        prisms = self.prisms
+        P = len(prisms)
+        prism_z = np.zeros((P, 2))
+        prism_bbox = np.zeros((P, 4))
+        ring_start = np.zeros(P + 1, np.int64)
+        vstart = [0]
+        verts = []
+        for k, p in enumerate(prisms):
+            prism_z[k] = (p.zmin, p.zmax)
+            lo, hi = p.bbox
+            prism_bbox[k] = (lo[0], lo[1], hi[0], hi[1])
+            for r in p.rings:
+                verts.append(r)
+                vstart.append(vstart[-1] + len(r))
+            ring_start[k + 1] = ring_start[k] + len(p.rings)
+        verts_a = np.concatenate(verts) if verts else np.zeros((0, 2))
+        v = self.voxels
+        return C.build_model(self.lo, self.hi, self.margin, self.boxes, prism_z, prism_bbox, ring_start,
+                             np.asarray(vstart, np.int64), verts_a,
+                             None if v is None else v.occ, None if v is None else v.origin,
+                             1.0 if v is None else v.res)
+
+    # ------------------------------------------------------------------ queries
+    def in_bounds(self, p) -> bool:
+        p = np.asarray(p, float)
+        return bool(np.all(p >= self.lo) and np.all(p <= self.hi))
+
+    def point_free(self, p) -> bool:
+        p = np.asarray(p, float)
+        return bool(C.point_free(self.model, p[0], p[1], p[2]))
+
+    def points_free(self, P) -> np.ndarray:
+        P = np.ascontiguousarray(np.asarray(P, float).reshape(-1, 3))
+        out = np.zeros(len(P), np.bool_)
+        C.points_free_batch(self.model, P, out)
+        return out
+
+    def segment_free(self, p, q) -> bool:
+        p = np.asarray(p, float)
+        q = np.asarray(q, float)
+        return bool(C.segment_free(self.model, p[0], p[1], p[2], q[0], q[1], q[2]))
+
+    def segments_free(self, P, Q) -> np.ndarray:
+        P = np.ascontiguousarray(np.asarray(P, float).reshape(-1, 3))
+        Q = np.ascontiguousarray(np.asarray(Q, float).reshape(-1, 3))
+        if P.shape != Q.shape:
+            raise ValueError("P and Q must have the same shape")
+        out = np.zeros(len(P), np.bool_)
+        C.segments_free_batch(self.model, P, Q, out)
+        return out
+
+    def first_collision(self, path) -> int:
+        """Index of the first non-free segment of a polyline, or -1 when all are free."""
+        path = np.ascontiguousarray(np.asarray(path, float).reshape(-1, 3))
+        if len(path) == 0:
+            return -1
+        return int(C.polyline_first_collision(self.model, path))
+
+    def path_free(self, path) -> bool:
+        return self.first_collision(path) == -1
+
+    def check_endpoint(self, p, what: str) -> np.ndarray:
+        """Validate a start or goal: finite, in bounds, not inside an obstacle."""
+        p = _vec3(p, what)
+        if not self.in_bounds(p):
+            raise InputError(
+                f"{what} {p.tolist()} is outside the bounds {self.lo.tolist()}..{self.hi.tolist()}")
+        if not self.point_free(p):
+            raise InputError(f"{what} {p.tolist()} is inside an obstacle")
+        return p
+
+    # ------------------------------------------------------------------ derived worlds
+    def replace(self, **changes) -> "World":
+        kw = dict(bounds_min=self.lo, bounds_max=self.hi, obstacles=self.obstacles, voxels=self.voxels,
+                  start=self.start, goal=self.goal, origin=self.origin, meta=self.meta, margin=self.margin)
+        kw.update(changes)
+        return World(**kw)
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_dict(self) -> dict:
+        if self.voxels is not None:
+            raise InputError("a voxel world cannot be written as uavplan.world/1; keep its .3dmap")
+        d = {
+            "format": FORMAT,
+            "bounds": {"min": self.lo.tolist(), "max": self.hi.tolist()},
+            "obstacles": [o.to_dict() for o in self.obstacles],
+        }
+        if self.start is not None:
+            d["start"] = self.start.tolist()
+        if self.goal is not None:
+            d["goal"] = self.goal.tolist()
+        if self.origin:
+            d["origin"] = self.origin
+        if self.meta:
+            d["meta"] = self.meta
+        return d
+
+    def to_json(self, path) -> None:
+        from .._io import write_json
+
+        write_json(path, self.to_dict())
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "world") -> "World":
+        if not isinstance(d, dict):
+            raise InputError(f"{where}: expected a JSON object")
+        if d.get("format") != FORMAT:
+            raise InputError(f"{where}: 'format' must be {FORMAT!r}, got {d.get('format')!r}")
+        b = d.get("bounds")
+        if not isinstance(b, dict) or "min" not in b or "max" not in b:
+            raise InputError(f"{where}: 'bounds' must be an object with 'min' and 'max'")
+        obs_in = d.get("obstacles", [])
+        if not isinstance(obs_in, list):
+            raise InputError(f"{where}: 'obstacles' must be a list")
+        obstacles = []
+        for i, o in enumerate(obs_in):
+            try:
+                obstacles.append(obstacle_from_dict(o))
+            except InputError as e:
+                raise InputError(f"{where}: obstacle {i}: {e}") from None
+        origin = d.get("origin")
+        if origin is not None:
+            if not isinstance(origin, dict) or not {"lat", "lon"} <= set(origin):
+                raise InputError(f"{where}: 'origin' must be an object with 'lat', 'lon' (and 'alt_m')")
+            try:
+                origin = {"lat": float(origin["lat"]), "lon": float(origin["lon"]),
+                          "alt_m": float(origin.get("alt_m", 0.0))}
+            except (TypeError, ValueError):
+                raise InputError(f"{where}: 'origin' values must be numbers") from None
+            if not all(math.isfinite(v) for v in origin.values()) or abs(origin["lat"]) > 90:
+                raise InputError(f"{where}: 'origin' is not a valid geographic position")
+        try:
+            return cls(b["min"], b["max"], obstacles, start=d.get("start"), goal=d.get("goal"),
+                       origin=origin, meta=d.get("meta") if isinstance(d.get("meta"), dict) else None)
+        except InputError as e:
+            raise InputError(f"{where}: {e}") from None
+
+
+def obstacle_from_dict(o) -> Box | Prism:
+    if not isinstance(o, dict):
+        raise InputError("must be an object")
+    t = o.get("type")
+    if t == "box":
+        if "min" not in o or "max" not in o:
+            raise InputError("a box needs 'min' and 'max'")
+        return Box(o["min"], o["max"])
+    if t == "prism":
+        if "footprint" not in o or "zmin" not in o or "zmax" not in o:
+            raise InputError("a prism needs 'footprint', 'zmin' and 'zmax'")
+        holes = o.get("holes", [])
+        if not isinstance(holes, list):
+            raise InputError("'holes' must be a list of rings")
+        return Prism((o["footprint"], *holes), o["zmin"], o["zmax"])
+    raise InputError(f"unknown obstacle type {t!r} (expected 'box' or 'prism')")
