@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: round-off allowance when counting turns "over 45 deg" (a right-angle grid gives exactly 45)
+ANGLE_TOL = 1e-9
+
 METRIC_KEYS = (
     "time_s", "smoothing_time_s", "total_time_s", "length_m", "smoothed_length_m", "waypoints",
     "searched", "success", "acceptance_rate", "max_turn_deg", "turns_over_45",
@@ -60,7 +63,7 @@ def path_metrics(path, smoothed=None) -> dict:
         "length_m": path_length(path),
         "waypoints": int(len(path)),
         "max_turn_deg": float(t.max()) if t.size else 0.0,
-        "turns_over_45": int((t > 45.0).sum()),
+        "turns_over_45": int((t > 45.0 + ANGLE_TOL).sum()),
         "max_yaw_change_deg": float(yaw.max()) if yaw.size else 0.0,
         "smoothed_length_m": None,
         "smoothed_max_turn_deg": None,
@@ -70,7 +73,7 @@ def path_metrics(path, smoothed=None) -> dict:
         ts = turning_angles(resample(smoothed, 10.0))
         m["smoothed_length_m"] = path_length(smoothed)
         m["smoothed_max_turn_deg"] = float(ts.max()) if ts.size else 0.0
-        m["smoothed_turns_over_45"] = int((ts > 45.0).sum())
+        m["smoothed_turns_over_45"] = int((ts > 45.0 + ANGLE_TOL).sum())
     return m
 
 

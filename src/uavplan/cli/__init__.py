@@ -66,6 +66,12 @@ def main(argv=None) -> int:
         return _fail(f"{e.filename}: no such file")
     except OSError as e:
         return _fail(f"{getattr(e, 'filename', '') or ''}: {e.strerror or e}")
+    except BrokenPipeError:  # e.g. `uavplan planners | head`: not an error
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return EXIT_OK
     except KeyboardInterrupt:
         return _fail("interrupted")
     except Exception as e:  # a bug: still one line, unless debugging

@@ -13,7 +13,8 @@ from numba import njit
 from ..errors import InputError
 from ..world.collision import model_bounds, segment_free
 from . import register
-from ._tree import dist, grid_dims, nn_insert, nn_nearest, sample_uniform, try_reach_goal
+from ._tree import (dist, grid_dims, nn_insert, nn_nearest, nn_table_size, sample_uniform,
+                     try_reach_goal)
 from .base import Param, PlannerSpec
 from .rrt import FAILED_LIMIT, NODE_LIMIT, REACHED, tree_output
 
@@ -29,6 +30,14 @@ def _add(nodes, parent, nxt, head, lo, cell, dims, n, x, y, z, par):
     nodes[n, 2] = z
     parent[n] = par
     nn_insert(nodes, nxt, head, lo, cell, dims, n)
+
+
+@njit(cache=True, inline="always")
+def _d2_goal(nodes, k, goal):
+    dx = nodes[k, 0] - goal[0]
+    dy = nodes[k, 1] - goal[1]
+    dz = nodes[k, 2] - goal[2]
+    return dx * dx + dy * dy + dz * dz
 
 
 @njit(cache=True)
@@ -105,12 +114,18 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
     lo, hi = model_bounds(cm)
     cell = 2.0 * max(step, step_max)
     dims = grid_dims(lo, hi, cell)
-    head = np.full(dims[0] * dims[1] * dims[2], -1, np.int64)
+    head = np.full(nn_table_size(dims), -1, np.int64)  # capped: see _tree
     nodes = np.empty((max_nodes + 1, 3))
     parent = np.empty(max_nodes + 1, np.int64)
     nxt = np.empty(max_nodes + 1, np.int64)
     _add(nodes, parent, nxt, head, lo, cell, dims, 0, start[0], start[1], start[2], -1)
     n = 1
+    # The goal is the query of most iterations (P_target = 0.9) and, in a big city, far
+    # from every node, where a grid query degrades to a scan of the whole tree.  Its
+    # nearest node only changes when a closer node is added, so it is kept up to date
+    # on insertion instead (the same squared distance nn_nearest compares).
+    g_near = 0
+    g_d2 = _d2_goal(nodes, 0, goal)
     attempts = 0
     failed = 0
     g = try_reach_goal(cm, nodes, parent, n, nxt, head, lo, cell, dims, 0, goal, thr)
@@ -132,6 +147,8 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
         # 2. nearest tree node (while following a detour: the detour's last node)
         if to_goal and lead != -1:
             near = lead
+        elif to_goal:
+            near = g_near
         else:
             near = nn_nearest(nodes, n, nxt, head, lo, cell, dims, s[0], s[1], s[2])
         xn = nodes[near]
@@ -147,8 +164,9 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
         p[1] = xn[1] + h * uy
         p[2] = xn[2] + h * uz
         attempts += 1
-        # 4. check the edge
-        if segment_free(cm, xn[0], xn[1], xn[2], p[0], p[1], p[2]):
+        # 4. check the edge (a step that only lands on an existing node counts as blocked)
+        if segment_free(cm, xn[0], xn[1], xn[2], p[0], p[1], p[2]) and _novel(
+                nodes, n, nxt, head, lo, cell, dims, p[0], p[1], p[2], novelty * h):
             # 5a. dynamic step (eq. 2): grow when the new node is away from obstacles
             #     (the next, larger step along the same direction would also be free),
             #     otherwise return to the nominal StepSize
@@ -187,6 +205,10 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
                 lead = n  # the node about to be added
         # 6. add the new node
         _add(nodes, parent, nxt, head, lo, cell, dims, n, p[0], p[1], p[2], near)
+        d2 = _d2_goal(nodes, n, goal)
+        if d2 < g_d2:
+            g_near = n
+            g_d2 = d2
         n += 1
         # 7. goal test
         g = try_reach_goal(cm, nodes, parent, n, nxt, head, lo, cell, dims, n - 1, goal, thr)
@@ -208,8 +230,8 @@ PARAMS = [
           doc="'away from obstacles' means: the next, e-times larger step is free ('lookahead')"),
     Param("lookahead", 1.0, float, 0.0, 100.0, doc="length of the look-ahead test in units of e*StepSize2"),
     Param("detour", True, bool, doc="detour priority strategy on/off (ablation)"),
-    Param("detour_frame", "heading", str, choices=DETOUR_FRAMES,
-          doc="the four directions: relative to the blocked heading, or the world axes"),
+    Param("detour_frame", "axes", str, choices=DETOUR_FRAMES,
+          doc="the four directions: the world axes +-x, +-y (default), or relative to the blocked heading"),
     Param("vertical", "goal_height", str, choices=VERTICAL_MODES,
           doc="fallback when no horizontal detour is free: towards the goal's height, always up, or none"),
     Param("novelty", 0.5, float, 0.0, 1.0,

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
 import numpy as np
+from numba import njit
 
 from ..errors import InputError
 from . import collision as C
@@ -63,7 +64,7 @@ def _ring_area2(r: np.ndarray) -> float:
 def _segments_cross(a, b, c, d) -> bool:
     def orient(p, q, r):
         v = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
-        return (v > 0) - (v < 0)
+        return int(v > 0) - int(v < 0)
 
     o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
     if o1 != o2 and o3 != o4 and 0 not in (o1, o2, o3, o4):
@@ -77,19 +78,103 @@ def _segments_cross(a, b, c, d) -> bool:
     )
 
 
-def ring_is_simple(r: np.ndarray) -> bool:
-    """True when no two non-adjacent edges of the closed ring touch (O(n^2), n small)."""
-    n = len(r)
-    if n > 2000:  # too large to check cheaply; callers repair such rings with shapely
-        return True
+def _edges_touch(a0, a1, b0, b1) -> np.ndarray:
+    """For edge arrays (n, 2) / (m, 2): (n, m) bool, True where edge a_i and edge b_j
+    share a point (proper crossing, or a touch / collinear overlap).  Same predicate as
+    :func:`_segments_cross`, vectorised."""
+    def orient(p, q, r):
+        v = ((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+             - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+        return np.sign(v)
+
+    def on(p, q, r):  # r within the bbox of pq (collinearity tested by the caller)
+        return ((np.minimum(p[..., 0], q[..., 0]) <= r[..., 0]) & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]))
+                & (np.minimum(p[..., 1], q[..., 1]) <= r[..., 1]) & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1])))
+
+    A0, A1 = a0[:, None, :], a1[:, None, :]
+    B0, B1 = b0[None, :, :], b1[None, :, :]
+    A0, A1, B0, B1 = np.broadcast_arrays(A0, A1, B0, B1)
+    o1, o2, o3, o4 = orient(A0, A1, B0), orient(A0, A1, B1), orient(B0, B1, A0), orient(B0, B1, A1)
+    proper = (o1 * o2 < 0) & (o3 * o4 < 0)
+    return (proper | ((o1 == 0) & on(A0, A1, B0)) | ((o2 == 0) & on(A0, A1, B1))
+            | ((o3 == 0) & on(B0, B1, A0)) | ((o4 == 0) & on(B0, B1, A1)))
+
+
+@njit(cache=True)
+def _orient(px, py, qx, qy, rx, ry):
+    v = (qx - px) * (ry - py) - (qy - py) * (rx - px)
+    return (v > 0.0) - (v < 0.0)
+
+
+@njit(cache=True)
+def _on_box(px, py, qx, qy, rx, ry):
+    return min(px, qx) <= rx <= max(px, qx) and min(py, qy) <= ry <= max(py, qy)
+
+
+@njit(cache=True)
+def _ring_simple_kernel(r):
+    n = r.shape[0]
     for i in range(n):
-        a, b = r[i], r[(i + 1) % n]
-        for j in range(i + 1, n):
-            if j == i or (j + 1) % n == i or (i + 1) % n == j:
+        ax, ay = r[i, 0], r[i, 1]
+        bx, by = r[(i + 1) % n, 0], r[(i + 1) % n, 1]
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue  # neighbours through the closing vertex
+            cx, cy = r[j, 0], r[j, 1]
+            dx, dy = r[(j + 1) % n, 0], r[(j + 1) % n, 1]
+            if (max(cx, dx) < min(ax, bx) or min(cx, dx) > max(ax, bx)
+                    or max(cy, dy) < min(ay, by) or min(cy, dy) > max(ay, by)):
                 continue
-            if _segments_cross(a, b, r[j], r[(j + 1) % n]):
+            o1 = _orient(ax, ay, bx, by, cx, cy)
+            o2 = _orient(ax, ay, bx, by, dx, dy)
+            o3 = _orient(cx, cy, dx, dy, ax, ay)
+            o4 = _orient(cx, cy, dx, dy, bx, by)
+            if o1 * o2 < 0 and o3 * o4 < 0:
+                return False
+            if ((o1 == 0 and _on_box(ax, ay, bx, by, cx, cy)) or (o2 == 0 and _on_box(ax, ay, bx, by, dx, dy))
+                    or (o3 == 0 and _on_box(cx, cy, dx, dy, ax, ay))
+                    or (o4 == 0 and _on_box(cx, cy, dx, dy, bx, by))):
                 return False
     return True
+
+
+def ring_is_simple(r: np.ndarray) -> bool:
+    """True when no two non-adjacent edges of the closed ring touch (same predicate as
+    :func:`_segments_cross`; compiled, with a bounding-box reject, as imported footprints
+    can have thousands of vertices)."""
+    r = np.ascontiguousarray(r, dtype=np.float64)
+    if len(r) < 4:
+        return True  # a triangle with non-zero area is simple
+    return bool(_ring_simple_kernel(r))
+
+
+def _point_in_ring(pt, r) -> bool:
+    """Even-odd test of one point against one ring (the point is off the ring's edges)."""
+    x, y = pt
+    xi, yi = r[:, 0], r[:, 1]
+    xj, yj = np.roll(xi, -1), np.roll(yi, -1)
+    cross = (yi > y) != (yj > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = xi + (y - yi) * (xj - xi) / (yj - yi)
+    return bool(np.count_nonzero(cross & (x < xc)) % 2)
+
+
+def check_holes(rings: list) -> None:
+    """Holes must not touch the outer ring or each other, must lie inside the outer ring
+    and not inside another hole: then the even-odd rule of the kernels means exactly
+    'outer minus holes'."""
+    for k in range(1, len(rings)):
+        h = rings[k]
+        for m in range(k):
+            o = rings[m]
+            if _edges_touch(h, np.roll(h, -1, axis=0), o, np.roll(o, -1, axis=0)).any():
+                what = "the outer ring" if m == 0 else f"ring {m}"
+                raise InputError(f"prism ring {k} (a hole) touches or crosses {what}")
+        if not _point_in_ring(h[0], rings[0]):
+            raise InputError(f"prism ring {k} (a hole) lies outside the outer ring")
+        for m in range(1, len(rings)):
+            if m != k and _point_in_ring(h[0], rings[m]):
+                raise InputError(f"prism ring {k} (a hole) lies inside hole {m}")
 
 
 @dataclass(frozen=True)
@@ -125,6 +210,7 @@ class Prism:
             rings.append(a)
         if not rings:
             raise InputError("a prism needs a footprint")
+        check_holes(rings)
         try:
             zmin, zmax = float(self.zmin), float(self.zmax)
         except (TypeError, ValueError):

@@ -1,0 +1,77 @@
+"""The front door: one result type for every method, declared parameters, clear errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+import uavplan
+from uavplan import InputError
+from uavplan.metrics import METRIC_KEYS
+
+
+@pytest.mark.parametrize("method", uavplan.planners.names())
+def test_every_method_returns_the_same_result_shape(method):
+    w = uavplan.paper_city(1)
+    r = uavplan.plan(w, method=method, seed=0)
+    assert isinstance(r, uavplan.PlanResult)
+    assert set(r.metrics) >= set(METRIC_KEYS)
+    assert r.path.ndim == 2 and r.path.shape[1] == 3
+    assert isinstance(r.message, str) and r.method == method
+    assert set(r.params) >= {p.name for p in uavplan.planners.get(method).params}
+    d = r.to_dict()
+    json.dumps(d, allow_nan=False)
+    assert d["format"] == "uavplan.result/1" and d["planner"] == method
+
+
+def test_registry_declares_ranges():
+    specs = {s["name"]: s for s in uavplan.planners.describe()}
+    assert {"drrt", "rrt"} <= set(specs)
+    p = {q["name"]: q for q in specs["drrt"]["params"]}
+    assert p["p_target"]["default"] == 0.9 and p["p_target"]["range"] == [0.0, 1.0]
+    assert p["e"]["default"] == 1.2 and p["step_max"]["default"] == 15 and p["step_min"]["default"] == 1
+
+
+@pytest.mark.parametrize("opts, msg", [
+    ({"p_target": 1.5}, "p_target"),
+    ({"step_size": -1}, "step_size"),
+    ({"step_min": 20, "step_max": 15}, "step_min"),
+    ({"nonsense": 1}, "unknown option"),
+    ({"max_failed": 2.5}, "integer"),
+    ({"detour_frame": "sideways"}, "detour_frame"),
+    ({"e": float("nan")}, "finite"),
+])
+def test_bad_options_raise_value_error(opts, msg):
+    with pytest.raises(ValueError, match=msg):
+        uavplan.plan(uavplan.paper_city(0), method="drrt", **opts)
+
+
+@pytest.mark.parametrize("start, msg", [
+    ((np.nan, 10, 1), "finite"),
+    ((-5, 10, 1), "outside the bounds"),
+    ((10, 10), "three numbers"),
+])
+def test_bad_endpoints(start, msg):
+    with pytest.raises(InputError, match=msg):
+        uavplan.plan(uavplan.paper_city(0), start, method="drrt")
+
+
+def test_start_inside_building():
+    w = uavplan.paper_city(0)
+    inside = (w.boxes[0, :3] + w.boxes[0, 3:]) / 2
+    with pytest.raises(InputError, match="inside an obstacle"):
+        uavplan.plan(w, inside, method="drrt")
+    with pytest.raises(InputError, match="unknown planner"):
+        uavplan.plan(w, method="dijkstra-ish")
+
+
+def test_failure_is_a_result_not_an_exception():
+    w = uavplan.World((0, 0, 0), (100, 100, 100), [uavplan.Box((40, 0, 0), (60, 100, 100))])
+    r = uavplan.plan(w, (10, 50, 10), (90, 50, 10), method="rrt", max_failed=50)
+    assert not r.success and "failed" in r.message and r.smoothed_path is None
+    assert r.metrics["length_m"] is None and r.metrics["success"] is False
+
+
+def test_jit_time_is_reported_apart():
+    r = uavplan.plan(uavplan.paper_city(0), method="drrt")
+    assert "jit_time_s" in r.extra and r.metrics["time_s"] < 5.0

@@ -1,0 +1,100 @@
+"""`uavplan map` and `uavplan plan`: outputs, summaries, exit codes, one-line errors."""
+
+import json
+
+import pytest
+
+from cli_util import assert_one_line_error, run_cli
+
+
+def test_map_then_plan(tmp_path):
+    w = tmp_path / "city.json"
+    p = run_cli("map", "--seed", 3, "--out", w)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(w.read_text())
+    assert d["format"] == "uavplan.world/1" and d["start"] == [10, 10, 1] and d["goal"] == [470, 420, 50]
+    out = tmp_path / "r.json"
+    png = tmp_path / "r.png"
+    p = run_cli("plan", "--world", w, "--planner", "drrt", "--seed", 1, "--out", out, "--png", png)
+    assert p.returncode == 0, p.stderr
+    assert "reached goal" in p.stdout and "smoothed" in p.stdout
+    r = json.loads(out.read_text())
+    assert r["format"] == "uavplan.result/1" and r["success"] and r["planner"] == "drrt"
+    assert r["world"] == str(w) and len(r["path"]) == r["metrics"]["waypoints"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plan_default_city_and_options(tmp_path):
+    p = run_cli("plan", "--planner", "rrt", "-o", "step_size=8", "--out", tmp_path / "r.json")
+    assert p.returncode == 0, p.stderr
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["params"]["step_size"] == 8 and r["world"]["format"] == "uavplan.world/1"
+
+
+def test_no_path_exits_1(tmp_path):
+    w = tmp_path / "wall.json"
+    w.write_text(json.dumps({"format": "uavplan.world/1", "bounds": {"min": [0, 0, 0], "max": [100, 100, 100]},
+                             "obstacles": [{"type": "box", "min": [40, 0, 0], "max": [60, 100, 100]}]}))
+    p = run_cli("plan", "--world", w, "--planner", "rrt", "--start", "10,50,10", "--goal", "90,50,10",
+                "-o", "max_failed=100")
+    assert p.returncode == 1 and "FAILED" in p.stdout
+
+
+BAD = [
+    (["plan", "--start", "250,250,1e9"], "outside the bounds"),
+    (["plan", "--start", "nan,10,1"], "finite"),
+    (["plan", "--goal", "1,2"], "X,Y,Z"),
+    (["plan", "--planner", "teleport"], "unknown planner"),
+    (["plan", "--world", "missing.json"], "no such file"),
+    (["plan", "-o", "step_min=20", "-o", "step_max=15"], "step_min"),
+    (["plan", "-o", "p_target=2"], "p_target"),
+    (["plan", "-o", "bogus=1"], "unknown option"),
+    (["plan", "--seed", "-3"], "seed"),
+    (["plan", "--frobnicate"], "unrecognized arguments"),
+    (["map", "--seed", "1"], "--out"),
+]
+
+
+@pytest.mark.parametrize("args, needle", BAD)
+def test_bad_input_exit_2_one_line_no_output(tmp_path, args, needle):
+    out = tmp_path / "out.json"
+    extra = ["--out", out] if args[0] == "plan" else []
+    p = run_cli(*args, *extra, cwd=tmp_path)
+    assert_one_line_error(p, needle)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []  # no half-written or temporary file either
+
+
+def test_start_inside_a_building(tmp_path):
+    import uavplan
+
+    b = uavplan.paper_city(0).boxes[0]
+    c = ",".join(str(v) for v in (b[:3] + b[3:]) / 2)
+    p = run_cli("plan", "--start", c, "--out", tmp_path / "o.json", cwd=tmp_path)
+    assert_one_line_error(p, "inside an obstacle")
+    assert not (tmp_path / "o.json").exists()
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("{oops", "malformed JSON"),
+    ('{"format": "uavplan.world/1", "bounds": {"min": [0,0,0], "max": [1,1,1]}, "obstacles": 5}', "obstacles"),
+    ("", "malformed JSON"),
+])
+def test_malformed_world_file(tmp_path, content, needle):
+    w = tmp_path / "bad.json"
+    w.write_text(content)
+    p = run_cli("plan", "--world", w, "--out", tmp_path / "o.json")
+    assert_one_line_error(p, needle, "bad.json")
+    assert not (tmp_path / "o.json").exists()
+
+
+def test_output_folder_missing(tmp_path):
+    p = run_cli("map", "--out", tmp_path / "no" / "such" / "dir" / "w.json")
+    assert_one_line_error(p, "does not exist")
+
+
+def test_planners_listing():
+    p = run_cli("planners")
+    assert p.returncode == 0 and "drrt" in p.stdout and "p_target" in p.stdout
+    p = run_cli("planners", "--json")
+    assert json.loads(p.stdout)["planners"]

@@ -1,0 +1,152 @@
+"""World: exact closed-box semantics, batches, index, JSON round trip, bad files."""
+
+import json
+
+import numpy as np
+import pytest
+
+import uavplan
+from uavplan import Box, InputError, World, load_world
+from oracle import path_enters_obstacle
+
+
+@pytest.fixture
+def one_box():
+    return World((0, 0, 0), (100, 100, 100), [Box((40, 40, 0), (60, 60, 50))])
+
+
+def test_point_queries(one_box):
+    w = one_box
+    assert w.point_free((10, 10, 10))
+    assert not w.point_free((50, 50, 25))  # interior
+    assert not w.point_free((50, 50, 50 - 1e-9))  # just inside the top face
+    assert w.point_free((50, 50, 50.01))  # above the roof
+    assert not w.point_free((-1, 10, 10))  # out of bounds
+    assert w.point_free((0, 0, 0)) and w.point_free((100, 100, 100))  # bounds are closed
+
+
+def test_segment_queries(one_box):
+    w = one_box
+    assert not w.segment_free((10, 50, 25), (90, 50, 25))  # straight through
+    assert w.segment_free((10, 50, 60), (90, 50, 60))  # over the roof
+    assert w.segment_free((10, 30, 25), (90, 30, 25))  # beside it
+    assert not w.segment_free((10, 10, 1), (90, 90, 1))  # diagonal through the corner column
+    assert not w.segment_free((50, 50, 80), (50, 50, 20))  # vertical into the roof
+    assert not w.segment_free((10, 10, 10), (10, 10, 120))  # leaves the bounds
+
+
+def test_planning_check_is_conservative_near_faces(one_box):
+    """The planner's check inflates by the margin; the exact oracle allows touching."""
+    w = one_box
+    touching = np.array([[10, 40, 25], [90, 40, 25]])  # slides along the face y = 40
+    assert not path_enters_obstacle(w, touching)  # exact: touching is allowed
+    assert not w.path_free(touching)  # planning: within the margin is refused
+    clear = touching + [0, -1e-3, 0]
+    assert w.path_free(clear) and not path_enters_obstacle(w, clear)
+
+
+def test_batched_equals_single_and_oracle():
+    w = uavplan.paper_city(3)
+    rng = np.random.default_rng(0)
+    P = rng.uniform(0, 500, (400, 3))
+    Q = np.clip(P + rng.normal(0, 40, P.shape), 0, 500)
+    batch = w.segments_free(P, Q)
+    single = np.array([w.segment_free(p, q) for p, q in zip(P, Q)])
+    assert np.array_equal(batch, single)
+    exact = np.array([not path_enters_obstacle(w, [p, q]) for p, q in zip(P, Q)])
+    # the planning check never calls an exactly-colliding segment free
+    assert not np.any(batch & ~exact)
+    # and it agrees everywhere except within the 1e-6 m margin (random segments never graze)
+    assert np.array_equal(batch, exact)
+    pts = rng.uniform(0, 500, (300, 3))
+    assert np.array_equal(w.points_free(pts), [w.point_free(p) for p in pts])
+
+
+def test_index_lists_only_nearby_obstacles():
+    """A segment test visits the index cells along the segment, not every building."""
+    from uavplan.world import collision as C
+
+    w = uavplan.random_city(1, size=(3000, 3000, 500), start=(10, 10, 1), goal=(2900, 2900, 50))
+    F, I = w.model
+    nx, ny = I[C.I_NX], I[C.I_NY]
+    start = I[I[C.I_IXSTART]: I[C.I_IXSTART] + nx * ny + 1]
+    per_cell = np.diff(start)
+    assert len(w.obstacles) > 1500
+    assert per_cell.max() <= 6  # a short segment sees a handful of buildings, not thousands
+
+
+def test_json_round_trip(tmp_path):
+    w = uavplan.paper_city(5)
+    f = tmp_path / "w.json"
+    w.to_json(f)
+    w2 = load_world(f)
+    assert np.array_equal(w.boxes, w2.boxes)
+    assert np.array_equal(w.start, w2.start) and np.array_equal(w.goal, w2.goal)
+    assert w2.meta["seed"] == 5
+    d = json.loads(f.read_text())
+    assert d["format"] == "uavplan.world/1" and d["obstacles"][0]["type"] == "box"
+
+
+@pytest.mark.parametrize("text, msg", [
+    ("{not json", "malformed JSON"),
+    ('{"format": "other"}', "format"),
+    ('{"format": "uavplan.world/1"}', "bounds"),
+    ('{"format": "uavplan.world/1", "bounds": {"min": [0,0,0], "max": [1,1]}}', "three numbers"),
+    ('{"format": "uavplan.world/1", "bounds": {"min": [0,0,0], "max": [9,9,9]}, '
+     '"obstacles": [{"type": "box", "min": [1,1,1], "max": [0,2,2]}]}', "obstacle 0"),
+    ('{"format": "uavplan.world/1", "bounds": {"min": [0,0,0], "max": [9,9,9]}, '
+     '"obstacles": [{"type": "cone"}]}', "unknown obstacle type"),
+    ('{"format": "uavplan.world/1", "bounds": {"min": [0,0,0], "max": [9,9,9]}, '
+     '"obstacles": [{"type": "prism", "footprint": [[0,0],[4,2],[4,0],[0,3]], "zmin": 0, "zmax": 1}]}',
+     "intersects itself"),
+])
+def test_malformed_world_files(tmp_path, text, msg):
+    f = tmp_path / "bad.json"
+    f.write_text(text)
+    with pytest.raises(InputError, match=msg):
+        load_world(f)
+
+
+def test_missing_and_unknown_files(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        load_world(tmp_path / "nope.json")
+    (tmp_path / "x.xyz").write_text("1")
+    with pytest.raises(InputError, match="unknown world format"):
+        load_world(tmp_path / "x.xyz")
+
+
+def test_prism_and_hole_queries():
+    # a square prism with a square hole (a courtyard)
+    outer = [(0, 0), (30, 0), (30, 30), (0, 30)]
+    hole = [(10, 10), (20, 10), (20, 20), (10, 20)]
+    w = World((-10, -10, 0), (40, 40, 50), [uavplan.Prism((outer, hole), 0, 20)])
+    assert not w.point_free((5, 5, 10))
+    assert w.point_free((15, 15, 10))  # in the courtyard
+    assert w.point_free((15, 15, 25))  # above
+    assert not w.segment_free((15, 15, 10), (15, 25, 10))  # courtyard into the wall
+    assert w.segment_free((15, 15, 30), (15, 15, 10))  # drop into the courtyard
+    assert not w.segment_free((-5, 15, 10), (35, 15, 10))
+    rng = np.random.default_rng(2)
+    P = rng.uniform(-10, 40, (300, 3)) * [1, 1, 0.6]
+    Q = np.clip(P + rng.normal(0, 15, P.shape), [-10, -10, 0], [40, 40, 50])
+    fast = w.segments_free(P, Q)
+    exact = np.array([not path_enters_obstacle(w, [p, q]) for p, q in zip(P, Q)])
+    assert not np.any(fast & ~exact)
+    assert np.array_equal(fast, exact)
+
+
+def test_voxel_world_queries():
+    occ = np.zeros((10, 10, 10), bool)
+    occ[4:6, :, :5] = True  # a wall of voxels x in [4, 6], z in [0, 5]
+    w = World((0, 0, 0), (10, 10, 10), voxels=uavplan.VoxelGrid(occ, (0, 0, 0), 1.0))
+    assert not w.point_free((5, 5, 2))
+    assert w.point_free((5, 5, 7))
+    assert not w.segment_free((1, 5, 2), (9, 5, 2))
+    assert w.segment_free((1, 5, 6), (9, 5, 6))
+    rng = np.random.default_rng(3)
+    P = rng.uniform(0, 10, (300, 3))
+    Q = np.clip(P + rng.normal(0, 3, P.shape), 0, 10)
+    fast = w.segments_free(P, Q)
+    exact = np.array([not path_enters_obstacle(w, [p, q]) for p, q in zip(P, Q)])
+    assert not np.any(fast & ~exact)
+    assert np.array_equal(fast, exact)
