@@ -61,3 +61,18 @@ def test_resample_spacing():
     p = np.array([[0, 0, 0], [25, 0, 0]], float)
     q = resample(p, 10)
     assert np.allclose(q[:, 0], [0, 10, 20, 25])
+
+
+def test_spline_evaluator_matches_scipy():
+    from scipy.interpolate import BSpline
+
+    from uavplan.smoothing import _evaluate
+
+    rng = np.random.default_rng(4)
+    for n in (4, 5, 9, 40):
+        ctrl = rng.uniform(0, 100, (n, 3))
+        pts, _ = _evaluate(ctrl, 7)
+        spans = n - 3
+        t = np.concatenate([np.zeros(4), np.arange(1, spans) / spans, np.ones(4)])
+        ref = BSpline(t, ctrl, 3)(np.linspace(0, 1, spans * 7 + 1))
+        assert np.allclose(pts, ref, atol=1e-9)

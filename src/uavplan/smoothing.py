@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline
+from numba import njit
 
 
 @dataclass
@@ -39,18 +39,53 @@ def _dedupe(path: np.ndarray) -> np.ndarray:
     return path[keep]
 
 
-def _evaluate(ctrl: np.ndarray, samples_per_span: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sample the clamped cubic B-spline of ``ctrl``; also return each chord's span."""
-    n = len(ctrl)
+@njit(cache=True)
+def _deboor_clamped_uniform(ctrl, samples_per_span):
+    """Sample the clamped uniform cubic B-spline of ``ctrl`` (n >= 4 points) at
+    ``samples_per_span`` equal parameter steps per knot span (knots included), by de Boor's
+    algorithm.  Written out here (and checked against scipy's BSpline in the tests) so that
+    planning does not pay scipy.interpolate's import time."""
+    n = ctrl.shape[0]
     k = 3
     spans = n - k
-    inner = np.arange(1, spans) / spans
-    t = np.concatenate([np.zeros(k + 1), inner, np.ones(k + 1)])
-    u = np.linspace(0.0, 1.0, spans * samples_per_span + 1)
-    pts = BSpline(t, ctrl, k, extrapolate=False)(u)
+    # knots: k+1 zeros, the interior 1/spans ... (spans-1)/spans, k+1 ones
+    t = np.empty(n + k + 1)
+    for i in range(k + 1):
+        t[i] = 0.0
+        t[n + i] = 1.0
+    for i in range(1, spans):
+        t[k + i] = i / spans
+    m = spans * samples_per_span + 1
+    out = np.empty((m, 3))
+    d = np.empty((k + 1, 3))
+    for s in range(m):
+        span = min(s // samples_per_span, spans - 1)
+        u = (span + (s - span * samples_per_span) / samples_per_span) / spans
+        if s == m - 1:
+            u = 1.0
+        j = span + k  # t[j] <= u < t[j + 1]
+        for a in range(k + 1):
+            for c in range(3):
+                d[a, c] = ctrl[j - k + a, c]
+        for r in range(1, k + 1):
+            for a in range(k, r - 1, -1):
+                i = j - k + a
+                den = t[i + k + 1 - r] - t[i]
+                alpha = 0.0 if den == 0.0 else (u - t[i]) / den
+                for c in range(3):
+                    d[a, c] = (1.0 - alpha) * d[a - 1, c] + alpha * d[a, c]
+        for c in range(3):
+            out[s, c] = d[k, c]
+    return out
+
+
+def _evaluate(ctrl: np.ndarray, samples_per_span: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sample the clamped cubic B-spline of ``ctrl``; also return each chord's span."""
+    spans = len(ctrl) - 3
+    pts = _deboor_clamped_uniform(np.ascontiguousarray(ctrl, np.float64), samples_per_span)
     pts[0] = ctrl[0]
     pts[-1] = ctrl[-1]
-    chord_span = np.minimum(np.arange(len(u) - 1) // samples_per_span, spans - 1)
+    chord_span = np.minimum(np.arange(len(pts) - 1) // samples_per_span, spans - 1)
     return pts, chord_span
 
 
