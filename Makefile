@@ -2,32 +2,41 @@
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
-# extras the test-suite exercises (heavier optional ones skip with a reason when absent)
-TEST_EXTRAS ?= test,geo,viewer,dask,mission
-STAMP  := $(VENV)/.installed-$(shell echo "$(TEST_EXTRAS)" | tr ',' '-')
+PIP    := $(PY) -m pip install -q --disable-pip-version-check
+# extras the test-suite exercises (optional ones it cannot install skip with a reason)
+TEST_EXTRAS ?= test,geo,viewer,dask,mission,compare
+
+CORE_STAMP := $(VENV)/.installed-core
+comma := ,
+TEST_STAMP := $(VENV)/.installed-$(subst $(comma),-,$(TEST_EXTRAS))
 
 .PHONY: demo test bench venv clean
 
-$(STAMP): pyproject.toml
+$(CORE_STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
-	$(PY) -m pip install -q --disable-pip-version-check -e ".[$(TEST_EXTRAS)]"
-	@rm -f $(VENV)/.installed-*
+	$(PIP) --upgrade pip
+	$(PIP) -e .
 	@touch $@
 
-venv: $(STAMP)
+$(TEST_STAMP): $(CORE_STAMP)
+	$(PIP) -e ".[$(TEST_EXTRAS)]"
+	@touch $@
 
-## the main job: the paper's experiments and report, on the built-in default (30 runs)
-demo: $(STAMP)
+venv: $(TEST_STAMP)
+
+## the main job: the paper's experiments (30 new random cities each) and REPORT.md
+demo: $(CORE_STAMP)
 	$(VENV)/bin/uavplan reproduce --out demo_out
+	@echo "report: demo_out/REPORT.md"
 
 ## the test-suite
-test: $(STAMP)
+test: $(TEST_STAMP)
 	$(PY) -m pytest -q
 
-## speed benchmarks (medians and spreads, side by side in one run)
-bench: $(STAMP)
+## speed and quality benchmarks (medians and spreads, side by side in one run)
+bench: $(TEST_STAMP)
 	$(PY) benchmarks/bench_core.py
+	$(PY) benchmarks/bench_quality.py --cities 30 --budget 1
 
 clean:
 	rm -rf $(VENV) demo_out .pytest_cache build src/*.egg-info

@@ -25,5 +25,8 @@ def run(args) -> int:
             rng = f" range {p['range']}" if "range" in p else ""
             ch = f" one of {p['choices']}" if "choices" in p else ""
             print(f"    {p['name']} = {p['default']!r}{rng}{ch}  {p['doc']}")
-    print("every planner also takes: " + ", ".join(f"{p.name} (default {p.default!r})" for p in COMMON_PARAMS))
+    print("every planner also takes:")
+    for p in COMMON_PARAMS:
+        default = repr(p.default) if p.default is not None else ("per planner" if p.name == "postprocess" else "none")
+        print(f"    {p.name} = {default}  {p.doc}")
     return 0
