@@ -14,9 +14,12 @@ from typing import Any
 import numpy as np
 
 from . import planners
+from .airspace import AIRSPACE_PARAMS, apply_airspace
 from .errors import InputError
 from .metrics import compute_metrics
 from .planners.base import Param, Problem
+from .postprocess import POSTPROCESS_PARAMS, postprocess
+from .postprocess import warmup as warmup_postprocess
 from .smoothing import bspline_smooth
 from .world import World, load_world
 
@@ -26,6 +29,8 @@ RESULT_FORMAT = "uavplan.result/1"
 COMMON_PARAMS = [
     Param("smooth", True, bool, doc="apply the collision-safe cubic B-spline smoother to the raw path"),
     Param("samples_per_span", 8, int, 1, 256, doc="smoothed-curve samples per B-spline knot span"),
+    *AIRSPACE_PARAMS,  # ceiling_m, clearance_m; no_fly= is taken apart (it is not a scalar)
+    *POSTPROCESS_PARAMS,  # postprocess (default: not spec.paper), max_turn_deg, ...
 ]
 
 _warm: set[str] = set()
@@ -113,6 +118,8 @@ def resolve_options(method: str, options: dict) -> tuple[Any, dict]:
     params = {}
     for name, p in declared.items():
         default = spec.smooth_default if name == "smooth" else p.default
+        if name == "postprocess":
+            default = not spec.paper  # paper-faithful planners stay faithful by default
         params[name] = p.check(options[name], method) if name in options else default
     if spec.validate is not None:
         spec.validate(params)
@@ -157,7 +164,10 @@ def plan(world, start=None, goal=None, method: str = "drrt", seed: int = 0, **op
 
     ``world`` is a :class:`World` or a path to a world file; ``start``/``goal`` default to
     the world's own task.  ``options`` are the method's parameters (see
-    ``uavplan.planners.describe()``) plus ``smooth`` and ``samples_per_span``.
+    ``uavplan.planners.describe()``) plus the common ones (``smooth``, ``samples_per_span``,
+    ``postprocess``, ``max_turn_deg``, ...: ``COMMON_PARAMS``).  With ``postprocess`` (default for
+    the non-paper methods) ``smoothed_path`` is the shortcut, turn-limited curve of
+    :mod:`uavplan.postprocess` instead of the B-spline.
     Bad input raises :class:`uavplan.InputError` (a ``ValueError``); a search that finds
     nothing returns ``success=False`` with the reason in ``message``.
     """
@@ -172,11 +182,17 @@ def plan(world, start=None, goal=None, method: str = "drrt", seed: int = 0, **op
     if start is None or goal is None:
         raise InputError("no start/goal given and the world defines no default task")
     seed = _check_seed(seed)
+    no_fly = options.pop("no_fly", None)
     spec, params = resolve_options(method, options)
+    world, zones = apply_airspace(world, params, no_fly, start, goal)  # ceiling, clearance, no-fly zones
+    if zones is not None:
+        params["no_fly"] = zones
     start = world.check_endpoint(start, "start")
     goal = world.check_endpoint(goal, "goal")
 
     jit_s = warmup(method)
+    if params["postprocess"]:
+        jit_s += warmup_postprocess()
     problem = Problem(world, start, goal)
 
     # search
@@ -197,7 +213,18 @@ def plan(world, start=None, goal=None, method: str = "drrt", seed: int = 0, **op
 
     smoothed = None
     smoothing_s = 0.0
-    if success and params["smooth"]:
+    if success and params["postprocess"]:
+        # the flyable curve replaces the B-spline; ``path`` stays the raw search path
+        t1 = time.perf_counter()
+        smoothed, shortcut_path, pinfo = postprocess(
+            world, path, params["max_turn_deg"], shortcut_tries=params["shortcut_tries"], seed=seed,
+            restarts=params["postprocess_restarts"])
+        smoothing_s = time.perf_counter() - t1
+        extra["postprocess"] = pinfo.to_dict()
+        extra["shortcut_path"] = shortcut_path.tolist()
+        if pinfo.message:
+            message = f"{message}; {pinfo.message}"
+    elif success and params["smooth"]:
         t1 = time.perf_counter()
         smoothed, info = bspline_smooth(world, path, params["samples_per_span"])
         smoothing_s = time.perf_counter() - t1

@@ -3,9 +3,15 @@ and a uniform-grid nearest-neighbour index over its nodes.
 
 The index buckets nodes into cubic cells (linked lists through ``nxt``).  A query scans
 Chebyshev shells of cells around the query point and stops once no closer node can lie
-in the next shell.  When the shells it would have to scan hold more cells than the tree
-has nodes, a linear scan is cheaper and is used instead, so a query never costs more
+in the next shell.  When the shells it would have to scan hold more cells than half the
+tree's nodes, a linear scan is cheaper and is used instead, so a query never costs more
 than O(min(nodes, cells scanned)).
+
+The cells' list heads live in a table of at most ``NN_TABLE_MAX`` slots (cell number
+modulo the table size).  A 5 km city has ~500,000 cells of 30 m; filling a head array
+that big cost more than the whole search (page faults on 4 MB per plan).  Sharing a
+slot only means a scan also meets a few nodes of far-away cells, whose true distances
+are computed like any other, so the nearest node found is the same.
 """
 
 from __future__ import annotations
@@ -24,6 +30,26 @@ def grid_dims(lo, hi, cell):
     return dims
 
 
+#: largest number of list heads of a node grid (2**15 slots = 256 KB)
+NN_TABLE_MAX = 1 << 15
+
+
+@njit(cache=True)
+def nn_table_size(dims):
+    """Slots of the head table for a grid of ``dims`` cells: one per cell, capped."""
+    return min(dims[0] * dims[1] * dims[2], NN_TABLE_MAX)
+
+
+@njit(cache=True, inline="always")
+def _slot(head, dims, i, j, k):
+    """Head-table slot of cell (i, j, k); tables smaller than the grid wrap around."""
+    c = (i * dims[1] + j) * dims[2] + k
+    t = head.shape[0]
+    if c >= t:
+        c %= t
+    return c
+
+
 @njit(cache=True, inline="always")
 def _cell_of(lo, cell, dims, x, a):
     c = int((x - lo[a]) / cell)
@@ -39,7 +65,7 @@ def nn_insert(nodes, nxt, head, lo, cell, dims, idx):
     i = _cell_of(lo, cell, dims, nodes[idx, 0], 0)
     j = _cell_of(lo, cell, dims, nodes[idx, 1], 1)
     k = _cell_of(lo, cell, dims, nodes[idx, 2], 2)
-    c = (i * dims[1] + j) * dims[2] + k
+    c = _slot(head, dims, i, j, k)
     nxt[idx] = head[c]
     head[c] = idx
 
@@ -75,7 +101,8 @@ def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
         # cells of shell r: Chebyshev distance exactly r from (ci, cj, ck)
         side = 2 * r + 1
         scanned += side * side * side - (side - 2) ** 3 if r > 0 else 1
-        if scanned > 2 * n:
+        # a cell visit costs about two node visits (measured: docs/performance.md)
+        if 2 * scanned > n:
             return _linear_nearest(nodes, n, qx, qy, qz)
         for i in range(max(0, ci - r), min(dims[0] - 1, ci + r) + 1):
             for j in range(max(0, cj - r), min(dims[1] - 1, cj + r) + 1):
@@ -84,7 +111,7 @@ def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
                 kend = min(dims[2] - 1, ck + r)
                 while k <= kend:
                     if on_ij or abs(k - ck) == r:
-                        s = head[(i * dims[1] + j) * dims[2] + k]
+                        s = head[_slot(head, dims, i, j, k)]
                         while s != -1:
                             dx = nodes[s, 0] - qx
                             dy = nodes[s, 1] - qy
@@ -140,3 +167,44 @@ def trace_path(nodes: np.ndarray, parent: np.ndarray, leaf: int) -> np.ndarray:
         idx.append(leaf)
         leaf = int(parent[leaf])
     return nodes[idx[::-1]].copy()
+
+
+@njit(cache=True)
+def nn_within(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz, r, out):
+    """Indices of the tree nodes within distance ``r`` of q, written to ``out``; returns
+    how many (at most ``len(out)``, the closest are not preferred: callers size ``out``
+    for the densest neighbourhood they accept).  Scans the cells that the query ball
+    overlaps, or every node when that is cheaper."""
+    r2 = r * r
+    m = 0
+    cap = out.shape[0]
+    span = int(np.ceil(r / cell))
+    side = 2 * span + 1
+    if side * side * side > n:
+        for s in range(n):
+            d = (nodes[s, 0] - qx) ** 2 + (nodes[s, 1] - qy) ** 2 + (nodes[s, 2] - qz) ** 2
+            if d <= r2 and m < cap:
+                out[m] = s
+                m += 1
+        return m
+    ci = _cell_of(lo, cell, dims, qx, 0)
+    cj = _cell_of(lo, cell, dims, qy, 1)
+    ck = _cell_of(lo, cell, dims, qz, 2)
+    # a wrapped table can list a node under two scanned cells: report it from its own only
+    wrapped = head.shape[0] < dims[0] * dims[1] * dims[2]
+    for i in range(max(0, ci - span), min(dims[0] - 1, ci + span) + 1):
+        for j in range(max(0, cj - span), min(dims[1] - 1, cj + span) + 1):
+            for k in range(max(0, ck - span), min(dims[2] - 1, ck + span) + 1):
+                s = head[_slot(head, dims, i, j, k)]
+                while s != -1:
+                    d = (nodes[s, 0] - qx) ** 2 + (nodes[s, 1] - qy) ** 2 + (nodes[s, 2] - qz) ** 2
+                    if wrapped and d <= r2 and not (
+                            _cell_of(lo, cell, dims, nodes[s, 0], 0) == i
+                            and _cell_of(lo, cell, dims, nodes[s, 1], 1) == j
+                            and _cell_of(lo, cell, dims, nodes[s, 2], 2) == k):
+                        d = np.inf
+                    if d <= r2 and m < cap:
+                        out[m] = s
+                        m += 1
+                    s = nxt[s]
+    return m

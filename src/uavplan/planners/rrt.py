@@ -12,7 +12,8 @@ from numba import njit
 
 from ..world.collision import model_bounds, segment_free
 from . import register
-from ._tree import dist, grid_dims, nn_insert, nn_nearest, sample_uniform, trace_path, try_reach_goal
+from ._tree import (dist, grid_dims, nn_insert, nn_nearest, nn_table_size, sample_uniform,
+                     trace_path, try_reach_goal)
 from .base import Param, PlannerSpec, SearchOutput
 
 # kernel status codes
@@ -25,7 +26,7 @@ def rrt_kernel(cm, start, goal, step, thr, max_failed, goal_bias, max_nodes, see
     lo, hi = model_bounds(cm)
     cell = 2.0 * step
     dims = grid_dims(lo, hi, cell)
-    head = np.full(dims[0] * dims[1] * dims[2], -1, np.int64)
+    head = np.full(nn_table_size(dims), -1, np.int64)  # capped: see _tree
     nodes = np.empty((max_nodes + 1, 3))
     parent = np.empty(max_nodes + 1, np.int64)
     nxt = np.empty(max_nodes + 1, np.int64)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
 from .model import Box, World
 
 PAPER_START = (10.0, 10.0, 1.0)
@@ -87,3 +88,24 @@ def random_city(
 def paper_city(seed: int = 0) -> World:
     """The paper's 500 m city with start (10, 10, 1) and goal (470, 420, 50)."""
     return random_city(seed)
+
+
+def scaled_city(n_buildings: int, seed: int = 0, height_m: float = 500.0) -> World:
+    """A :func:`random_city` with about ``n_buildings`` buildings at the paper city's density.
+
+    The ground is grown, not crowded: the side is the multiple of the 50 m lot closest to
+    ``sqrt(n_buildings / fill)`` lots (so ~60 buildings gives the paper's 500 m square).
+    The task spans the city, mirroring the paper's: start (10, 10, 1) in one corner, goal
+    (L - 30, L - 80, 50) near the opposite one.  The actual count varies with the seed
+    (``len(world.obstacles)``).
+    """
+    n = int(n_buildings)
+    if n < 1:
+        raise InputError(f"scaled_city: n_buildings must be >= 1, got {n_buildings!r}")
+    lot_m, fill = 50.0, 0.55
+    lots = max(2, int(round(np.sqrt(n / fill))))
+    side = lots * lot_m
+    w = random_city(seed, size=(side, side, height_m), start=(10.0, 10.0, 1.0),
+                    goal=(side - 30.0, side - 80.0, 50.0), lot_m=lot_m, fill=fill)
+    w.meta["scaled_for"] = n
+    return w

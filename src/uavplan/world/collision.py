@@ -52,7 +52,7 @@ def _in_bounds(F, x, y, z):
     return F[0] <= x <= F[3] and F[1] <= y <= F[4] and F[2] <= z <= F[5]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _segment_hits_open_box(px, py, pz, dx, dy, dz, x0, y0, z0, x1, y1, z1):
     """True when p + t d, t in [0, 1], meets the *open* box (x0, x1) x (y0, y1) x (z0, z1).
 
@@ -278,7 +278,7 @@ def _segment_hits_prism(F, I, k, px, py, pz, dx, dy, dz):
     return _point_in_rings(F, I, k, 0.5 * (ax + bx), 0.5 * (ay + by))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _item_hits(F, I, item, px, py, pz, dx, dy, dz):
     nb = I[I_NBOX]
     if item < nb:
@@ -292,7 +292,7 @@ def _item_hits(F, I, item, px, py, pz, dx, dy, dz):
 # ----------------------------------------------------------------------- index traversal
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
     """Test the segment against every indexed obstacle in the XY cells it crosses.
 
@@ -427,7 +427,7 @@ def _voxel_segment_free(F, I, px, py, pz, qx, qy, qz):
 # ------------------------------------------------------------------------- public kernels
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def segment_free(cm, px, py, pz, qx, qy, qz):
     """True when the closed segment pq lies in the bounds and enters no obstacle."""
     F, I = cm
@@ -440,7 +440,7 @@ def segment_free(cm, px, py, pz, qx, qy, qz):
     return _voxel_segment_free(F, I, px, py, pz, qx, qy, qz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def point_free(cm, x, y, z):
     """True when the point lies in the bounds and inside no (inflated) obstacle."""
     return segment_free(cm, x, y, z, x, y, z)
@@ -496,15 +496,14 @@ def build_index(bbox2d: np.ndarray, lo, hi, margin: float, cell: float | None = 
     i1 = np.clip(np.floor((bbox2d[:, 2] + slack - org[0]) / cell), 0, dims[0] - 1).astype(np.int64)
     j0 = np.clip(np.floor((bbox2d[:, 1] - slack - org[1]) / cell), 0, dims[1] - 1).astype(np.int64)
     j1 = np.clip(np.floor((bbox2d[:, 3] + slack - org[1]) / cell), 0, dims[1] - 1).astype(np.int64)
-    cells_l = []
-    items_l = []
-    for k in range(K):
-        ii, jj = np.meshgrid(np.arange(i0[k], i1[k] + 1), np.arange(j0[k], j1[k] + 1), indexing="ij")
-        c = (ii * dims[1] + jj).ravel()
-        cells_l.append(c)
-        items_l.append(np.full(c.size, k, np.int64))
-    cells = np.concatenate(cells_l)
-    items = np.concatenate(items_l)
+    # every (cell, item) pair at once, item by item and row-major inside an item's cell
+    # rectangle (a Python loop over items took 0.3 s for a 6,000-building city)
+    nj = j1 - j0 + 1
+    per_item = (i1 - i0 + 1) * nj
+    items = np.repeat(np.arange(K, dtype=np.int64), per_item)
+    first = np.cumsum(per_item) - per_item
+    off = np.arange(items.size, dtype=np.int64) - np.repeat(first, per_item)
+    cells = (i0[items] + off // nj[items]) * dims[1] + (j0[items] + off % nj[items])
     order = np.argsort(cells, kind="stable")
     counts = np.bincount(cells, minlength=int(dims[0] * dims[1]))
     start = np.zeros(counts.size + 1, np.int64)

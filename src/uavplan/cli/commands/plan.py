@@ -16,9 +16,14 @@ def register(sub):
     p.add_argument("--seed", type=int, default=0, help="planner seed (default 0)")
     p.add_argument("-o", "--option", action="append", metavar="NAME=VALUE",
                    help="planner option, repeatable (e.g. -o step_size=8)")
+    p.add_argument("--ceiling", type=float, metavar="M", help="airspace ceiling, metres above ground (ceiling_m)")
+    p.add_argument("--clearance", type=float, metavar="M", help="keep this far from every obstacle (clearance_m)")
+    p.add_argument("--no-fly", metavar="ZONES.json",
+                   help="no-fly zones: box/prism obstacles (JSON) or lon/lat polygons (GeoJSON)")
     p.add_argument("--out", help="write the result (uavplan.result/1 JSON)")
     p.add_argument("--png", help="draw the city with the raw and smoothed path")
-    p.add_argument("--tree", action="store_true", help="store the search tree in --out")
+    p.add_argument("--html", help="write an interactive 3D page (self-contained HTML) of the result")
+    p.add_argument("--tree", action="store_true", help="store the search tree in --out (and draw it in --html)")
     p.set_defaults(func=run)
 
 
@@ -40,11 +45,15 @@ def summary(r) -> str:
 def run(args) -> int:
     from ... import api
 
-    outs = [check_out_path(p) for p in (args.out, args.png) if p]
+    outs = [check_out_path(p) for p in (args.out, args.png, args.html) if p]
     world, world_ref = load_world_arg(args.world, api._check_seed(args.city_seed))
     start = point3(args.start, "--start") if args.start else None
     goal = point3(args.goal, "--goal") if args.goal else None
-    r = api.plan(world, start, goal, method=args.planner, seed=args.seed, **options(args.option))
+    opts = options(args.option)
+    for key, val in (("ceiling_m", args.ceiling), ("clearance_m", args.clearance), ("no_fly", args.no_fly)):
+        if val is not None:
+            opts[key] = val
+    r = api.plan(world, start, goal, method=args.planner, seed=args.seed, **opts)
     print(summary(r))
     if args.out:
         r.save(outs[0], world=world_ref if world_ref else world, include_tree=args.tree)
@@ -54,4 +63,13 @@ def run(args) -> int:
 
         plot_world_paths(world, [r], args.png)
         print(f"wrote {args.png}")
+    if args.html:
+        from ...viz.viewer import write_view
+
+        d = r.to_dict(world_ref)
+        if args.tree and r.tree is not None:
+            d["tree"] = r.tree
+        label = world_ref or f"paper city of seed {args.city_seed}"
+        write_view(args.html, world, [d], tree=args.tree, world_label=label)
+        print(f"wrote {args.html}")
     return 0 if r.success else 1

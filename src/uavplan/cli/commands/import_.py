@@ -1,0 +1,70 @@
+"""``uavplan import FORMAT FILE --out WORLD.json``: real maps in."""
+
+from __future__ import annotations
+
+from .._args import check_out_path
+
+
+def register(sub):
+    from ...world.importers import FORMATS
+
+    p = sub.add_parser("import", help="convert a CityJSON / GeoJSON / OSM .pbf / Moving AI map into a world file",
+                       description="; ".join(f"{k}: {v}" for k, v in FORMATS.items()))
+    p.add_argument("format", choices=list(FORMATS), help="input format")
+    p.add_argument("file", help="input file")
+    p.add_argument("--out", required=True, help="world file to write (uavplan.world/1 JSON)")
+    p.add_argument("--crs", help="source CRS when the file names none (e.g. EPSG:7415); "
+                                 "CityJSON without one is imported un-georeferenced")
+    p.add_argument("--lod", help="cityjson: use geometries of this LoD only (default: each building's highest)")
+    p.add_argument("--storey", type=float, default=None, metavar="M",
+                   help="geojson/osm: metres per building:levels storey (default 3.0)")
+    p.add_argument("--default-height", type=float, default=None, metavar="M",
+                   help="geojson/osm: height of buildings with neither height nor levels (default 10)")
+    p.add_argument("--pad", type=float, default=None, metavar="M",
+                   help="free border around the data (default 20 m)")
+    p.add_argument("--headroom", type=float, default=None, metavar="M",
+                   help="free sky above the tallest building (default 30 m)")
+    p.add_argument("--bbox", metavar="LON0,LAT0,LON1,LAT1", help="osm: read only this window")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ...errors import InputError
+    from ...world.importers import import_world
+
+    out = check_out_path(args.out)
+    opts = {}
+    if args.format in ("cityjson", "geojson") and args.crs:
+        opts["crs"] = args.crs
+    elif args.crs:
+        raise InputError(f"--crs does not apply to the {args.format} importer")
+    for flag, name, val, fmts in (("--storey", "storey_m", args.storey, ("geojson", "osm")),
+                                  ("--default-height", "default_height_m", args.default_height, ("geojson", "osm")),
+                                  ("--pad", "pad", args.pad, ("cityjson", "geojson", "osm")),
+                                  ("--headroom", "headroom", args.headroom, ("cityjson", "geojson", "osm"))):
+        if val is None:
+            continue
+        if args.format not in fmts:
+            raise InputError(f"{flag} does not apply to the {args.format} importer")
+        if not (val > 0 and val < 1e6):
+            raise InputError(f"{flag} must be a positive number of metres, got {val}")
+        opts[name] = val
+    if args.lod:
+        if args.format != "cityjson":
+            raise InputError("--lod applies to the cityjson importer only")
+        opts["lod"] = args.lod
+    if args.bbox:
+        if args.format != "osm":
+            raise InputError("--bbox applies to the osm importer only")
+        try:
+            bb = [float(t) for t in args.bbox.split(",")]
+        except ValueError:
+            bb = []
+        if len(bb) != 4 or not (bb[0] < bb[2] and bb[1] < bb[3]):
+            raise InputError(f"--bbox must be LON0,LAT0,LON1,LAT1 with LON0 < LON1, LAT0 < LAT1, got {args.bbox!r}")
+        opts["bounding_box"] = bb
+    world, report = import_world(args.format, args.file, **opts)
+    world.to_json(out)
+    print("\n".join(report.lines()))
+    print(f"wrote {out}")
+    return 0

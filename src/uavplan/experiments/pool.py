@@ -1,0 +1,169 @@
+"""A local process pool whose workers can be killed one at a time.
+
+``concurrent.futures`` cannot stop one running task, and a planner stuck in a compiled
+loop never looks at a flag, so a run that exceeds the timeout is ended by killing its
+worker process; a fresh worker takes its place and the sweep goes on.  A worker that
+dies (a crash in native code) is treated the same way.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from multiprocessing.connection import wait
+
+from .worker import failed_row, run_task
+
+#: a worker compiles a planner's kernels before its first run; that gets its own limit
+WARMUP_LIMIT_S = 600.0
+
+
+def default_workers() -> int:
+    """One worker per core this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def fork_available() -> bool:
+    return "fork" in mp.get_all_start_methods()
+
+
+def _context():
+    # fork: workers start in milliseconds and inherit the planner registry (planners
+    # registered at run time by the caller included); spawn elsewhere
+    methods = mp.get_all_start_methods()
+    return mp.get_context("fork" if "fork" in methods else "spawn")
+
+
+def _serve(conn) -> None:
+    """Worker loop: receive a task, compile its planner, say "started" (the timeout
+    counts from here: JIT compilation is not the planner's time), send back its row;
+    None ends the loop."""
+    from ..api import warmup
+
+    while True:
+        try:
+            task = conn.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        try:
+            jit_s = warmup(task.planner.method)
+        except Exception:  # noqa: BLE001 - run_task reports the failure as a row
+            jit_s = 0.0
+        conn.send(("started", None))
+        row = run_task(task)
+        row["jit_time_s"] = jit_s + (row["jit_time_s"] or 0.0)
+        conn.send(("row", row))
+
+
+def warm_parent(methods) -> dict:
+    """Compile (or load from numba's disk cache) every method once in this process,
+    before forking: forked workers inherit the compiled code instead of each loading or
+    compiling it again.  Returns seconds per method."""
+    from ..api import warmup
+
+    out = {}
+    for m in dict.fromkeys(methods):
+        try:
+            out[m] = warmup(m)
+        except Exception:  # noqa: BLE001 - the runs of this method report it as rows
+            out[m] = None
+    return out
+
+
+class _Worker:
+    def __init__(self, ctx):
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_serve, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+        self.task = None
+        self.started = 0.0
+
+    def submit(self, task) -> None:
+        self.task = task
+        self.started = time.perf_counter()
+        self.warm = False
+        self.conn.send(task)
+
+    def deadline(self, timeout: float) -> float:
+        return self.started + (timeout if self.warm else max(WARMUP_LIMIT_S, 10 * timeout))
+
+    def kill(self) -> None:
+        self.proc.kill()
+        self.proc.join(5)
+        self.conn.close()
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self.proc.join(5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(5)
+        self.conn.close()
+
+
+def run_local(tasks, workers: int, timeout: float | None, on_row, tick=None) -> None:
+    """Run ``tasks`` on ``workers`` processes; ``on_row(row)`` is called (in this
+    process) as each run finishes, ``tick()`` about twice a second for a progress bar."""
+    tasks = list(tasks)
+    if not tasks:
+        return
+    ctx = _context()
+    if ctx.get_start_method() == "fork":
+        warm_parent(t.planner.method for t in tasks)
+    pending = list(reversed(tasks))
+    pool = [_Worker(ctx) for _ in range(min(workers, len(tasks)))]
+    try:
+        for w in pool:
+            w.submit(pending.pop())
+        while any(w.task is not None for w in pool):
+            busy = [w for w in pool if w.task is not None]
+            wait_s = 0.5
+            if timeout is not None:
+                now = time.perf_counter()
+                wait_s = max(0.0, min(wait_s, min(w.deadline(timeout) - now for w in busy)))
+            ready = wait([w.conn for w in busy], timeout=wait_s)
+            for i, w in enumerate(pool):
+                if w.task is None:
+                    continue
+                row = None
+                if w.conn in ready:
+                    try:
+                        kind, row = w.conn.recv()
+                        if kind == "started":
+                            w.started, w.warm, row = time.perf_counter(), True, None
+                    except (EOFError, OSError):
+                        w.proc.join(5)
+                        row = failed_row(w.task, "error",
+                                         f"worker process died (exit code {w.proc.exitcode})",
+                                         time.perf_counter() - w.started)
+                        w.kill()
+                        w = pool[i] = _Worker(ctx)
+                elif timeout is not None and time.perf_counter() >= w.deadline(timeout):
+                    what = "the timeout of" if w.warm else "the compile limit, with a timeout of"
+                    row = failed_row(w.task, "timeout", f"exceeded {what} {timeout:g} s",
+                                     time.perf_counter() - w.started)
+                    w.kill()
+                    w = pool[i] = _Worker(ctx)
+                if row is not None:
+                    w.task = None
+                    on_row(row)
+                    if pending:
+                        w.submit(pending.pop())
+            if tick is not None:
+                tick()
+    finally:
+        for w in pool:
+            if w.task is None:
+                w.stop()
+            else:
+                w.kill()

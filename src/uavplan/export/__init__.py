@@ -1,0 +1,69 @@
+"""Exporters: planned results out as missions for ground-control software.
+
+``export_result(result, fmt, out, world=None, origin=None, tolerance_m=1.0, **options)``
+writes ``fmt`` in ``plan`` (QGroundControl), ``wpl`` (QGC WPL 110), ``geojson``, ``csv``
+or ``kml``; ``uavplan export RESULT.json --format F --out FILE`` is the same from the
+command line.  Waypoints are the smoothed path thinned (:mod:`.thinning`) and
+geo-referenced with the world's ``origin`` (:mod:`.geo`).  See ``docs/export.md``.
+"""
+
+from __future__ import annotations
+
+from .._io import atomic_write_text
+from ..errors import InputError
+from .mission import Mission, build_mission, dumps, load_result
+from .thinning import DEFAULT_TOLERANCE_M, thin_path
+
+FORMATS = ("plan", "wpl", "geojson", "csv", "kml")
+
+
+def render(mission: Mission, fmt: str, **options) -> str:
+    """The text of one export format."""
+    if fmt == "plan":
+        from .qgc_plan import to_plan
+        from .validate import check_plan
+
+        d = to_plan(mission, **options)
+        check_plan(d, "exported plan")  # our own output must pass our own validator
+        return dumps(d)
+    if fmt == "wpl":
+        from .wpl import to_wpl
+
+        return to_wpl(mission, **{k: v for k, v in options.items() if k == "acceptance_m"})
+    if fmt == "geojson":
+        from .geojson import to_geojson
+
+        return dumps(to_geojson(mission))
+    if fmt == "csv":
+        from .csv import to_csv
+
+        return to_csv(mission)
+    if fmt == "kml":
+        from .kml import to_kml
+
+        return to_kml(mission)
+    raise InputError(f"unknown export format {fmt!r} (known: {', '.join(FORMATS)})")
+
+
+def export_result(result, fmt: str, out, world=None, origin=None, tolerance_m: float = DEFAULT_TOLERANCE_M,
+                  **options) -> Mission:
+    """Export ``result`` (a path to a ``uavplan.result/1`` file, its dict, or a
+    :class:`uavplan.PlanResult`) to ``out``; returns the mission written."""
+    if fmt not in FORMATS:
+        raise InputError(f"unknown export format {fmt!r} (known: {', '.join(FORMATS)})")
+    if hasattr(result, "to_dict") and not isinstance(result, dict):
+        d = result.to_dict(world)
+        d["_where"] = "result"
+        if not d["success"]:
+            raise InputError("the result holds no path (planning failed)")
+    elif isinstance(result, dict):
+        d = dict(result)
+    else:
+        d = load_result(result)
+    mission = build_mission(d, world, origin, tolerance_m)
+    text = render(mission, fmt, **options)
+    atomic_write_text(out, text)
+    return mission
+
+
+__all__ = ["export_result", "render", "build_mission", "load_result", "thin_path", "FORMATS", "Mission"]

@@ -1,0 +1,112 @@
+"""What every exporter starts from: a planned result -> geo-referenced mission waypoints."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .geo import LocalFrame, check_origin
+from .thinning import DEFAULT_TOLERANCE_M, thin_path
+
+RESULT_FORMAT = "uavplan.result/1"
+
+
+def load_result(path) -> dict:
+    from ..world.importers._jsonfile import read_json
+
+    where = str(path)
+    d = read_json(path)
+    if not isinstance(d, dict) or d.get("format") != RESULT_FORMAT:
+        raise InputError(f"{where}: not a {RESULT_FORMAT} file (its 'format' is "
+                         f"{d.get('format') if isinstance(d, dict) else None!r})")
+    if not d.get("success"):
+        raise InputError(f"{where}: the result holds no path (planning failed: {d.get('message')!r})")
+    for key in ("path", "smoothed_path"):
+        v = d.get(key)
+        if v is None:
+            continue
+        try:
+            a = np.asarray(v, float)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: '{key}' must be a list of [x, y, z]") from None
+        if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0 or not np.all(np.isfinite(a)):
+            raise InputError(f"{where}: '{key}' must be a non-empty list of finite [x, y, z]")
+    if d.get("path") is None:
+        raise InputError(f"{where}: the result has no 'path'")
+    d["_where"] = where
+    return d
+
+
+def result_world(result: dict, world_arg=None):
+    """The world a result was planned in: ``--world``, else the embedded object, else the
+    stored path (as given, or relative to the result file)."""
+    from ..world import World, load_world
+
+    if world_arg is not None:
+        return load_world(world_arg) if not isinstance(world_arg, World) else world_arg
+    w = result.get("world")
+    where = result.get("_where", "result")
+    if isinstance(w, dict):
+        return World.from_dict(w, where=f"{where}: embedded world")
+    if isinstance(w, str) and w:
+        p = Path(w)
+        if not p.exists() and not p.is_absolute():
+            alt = Path(where).parent / p
+            p = alt if alt.exists() else p
+        if not p.exists():
+            raise InputError(f"{where}: its world file {w!r} is not found; pass --world")
+        return load_world(p)
+    raise InputError(f"{where}: the result names no world; pass --world (needed to check the thinned legs)")
+
+
+@dataclass
+class Mission:
+    """Geo-referenced mission: ``local`` (K, 3) thinned waypoints (start first), ``geo``
+    (K, 3) lat, lon, AMSL alt; ``home`` lat, lon, alt of the ground below the start."""
+
+    local: np.ndarray
+    geo: np.ndarray
+    home: np.ndarray
+    frame: LocalFrame
+    planner: str
+    tolerance_m: float
+
+    @property
+    def rel_alt(self) -> np.ndarray:
+        """Heights above home (frame 3, MAV_FRAME_GLOBAL_RELATIVE_ALT): local z, since home
+        is on the ground z = 0."""
+        return self.local[:, 2]
+
+
+def build_mission(result: dict, world=None, origin=None, tolerance_m: float = DEFAULT_TOLERANCE_M) -> Mission:
+    """Thin the result's smoothed path (its raw path when not smoothed) in the world it was
+    planned in, with the same airspace limits, and geo-reference it."""
+    from ..airspace import apply_airspace
+
+    where = result.get("_where", "result")
+    w = result_world(result, world)
+    params = result.get("params") or {}
+    w, _ = apply_airspace(w, {"ceiling_m": params.get("ceiling_m"), "clearance_m": params.get("clearance_m", 0.0)},
+                          params.get("no_fly"))
+    if origin is None:
+        origin = w.origin
+        if not origin:
+            raise InputError(f"{where}: the world has no geo-reference ('origin'); pass --origin LAT,LON,ALT")
+    origin = check_origin(origin, "origin")
+    src = result.get("smoothed_path") or result["path"]
+    pts = thin_path(w, src, tolerance_m)
+    start = pts[0]
+    ground = np.array([start[0], start[1], max(w.lo[2], 0.0)])
+    if start[2] > ground[2] and not w.segment_free(ground, start):
+        raise InputError(f"{where}: the vertical take-off from the ground to the start {start.tolist()} is blocked")
+    frame = LocalFrame.from_origin(origin)
+    return Mission(pts, frame.to_geo(pts), frame.to_geo(ground[None, :])[0], frame,
+                   str(result.get("planner", "")), float(tolerance_m))
+
+
+def dumps(obj) -> str:
+    return json.dumps(obj, indent=2, allow_nan=False) + "\n"

@@ -1,0 +1,74 @@
+"""QGroundControl ``.plan`` (JSON) missions.
+
+A take-off (MAV_CMD_NAV_TAKEOFF, command 22) at the start, then one waypoint
+(MAV_CMD_NAV_WAYPOINT, command 16) per thinned waypoint after it, all in frame 3
+(MAV_FRAME_GLOBAL_RELATIVE_ALT: altitude above home, which is the ground below the start),
+each a ``SimpleItem`` with ``AltitudeMode`` 1 (relative) and ``AMSLAltAboveTerrain`` null,
+as QGroundControl writes them.  ``plannedHomePosition`` is [lat, lon, AMSL altitude] of
+the ground below the start.  ``geoFence`` and ``rallyPoints`` are present and empty (QGC
+fences are 2D: a no-fly zone with a ceiling below the world's top cannot be one without
+forbidding the airspace above it, which the planner may have used).
+"""
+
+from __future__ import annotations
+
+FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}  # MAV_AUTOPILOT
+VEHICLE = {"multirotor": 2, "fixedwing": 1, "vtol": 20}  # MAV_TYPE (quadrotor, fixed wing, VTOL)
+ALTITUDE_MODE_RELATIVE = 1
+FRAME_RELATIVE_ALT = 3
+CMD_TAKEOFF, CMD_WAYPOINT = 22, 16
+
+
+def _item(jump_id: int, command: int, lat: float, lon: float, rel_alt: float, params4) -> dict:
+    return {
+        "AMSLAltAboveTerrain": None,
+        "Altitude": float(rel_alt),
+        "AltitudeMode": ALTITUDE_MODE_RELATIVE,
+        "autoContinue": True,
+        "command": command,
+        "doJumpId": jump_id,
+        "frame": FRAME_RELATIVE_ALT,
+        "params": [*params4, float(lat), float(lon), float(rel_alt)],
+        "type": "SimpleItem",
+    }
+
+
+def to_plan(mission, firmware: str = "px4", vehicle: str = "multirotor", cruise_speed: float = 15.0,
+            hover_speed: float = 5.0, hold_s: float = 0.0, acceptance_m: float = 1.0) -> dict:
+    """The ``.plan`` object for a :class:`uavplan.export.mission.Mission`.
+
+    Waypoint params: hold time ``hold_s``, acceptance radius ``acceptance_m`` (the
+    vehicle counts a waypoint reached within it; keep it at most the thinning tolerance),
+    pass radius 0, yaw null (NaN in MAVLink: keep the heading logic of the autopilot)."""
+    from ..errors import InputError
+
+    if firmware not in FIRMWARE:
+        raise InputError(f"--firmware must be one of {', '.join(FIRMWARE)}, got {firmware!r}")
+    if vehicle not in VEHICLE:
+        raise InputError(f"--vehicle must be one of {', '.join(VEHICLE)}, got {vehicle!r}")
+    for name, v in (("cruise speed", cruise_speed), ("hover speed", hover_speed)):
+        if not (v > 0):
+            raise InputError(f"{name} must be positive, got {v}")
+    g, rel = mission.geo, mission.rel_alt
+    items = [_item(1, CMD_TAKEOFF, g[0, 0], g[0, 1], rel[0], [0.0, 0.0, 0.0, None])]
+    for k in range(1, len(g)):
+        items.append(_item(k + 1, CMD_WAYPOINT, g[k, 0], g[k, 1], rel[k],
+                           [float(hold_s), float(acceptance_m), 0.0, None]))
+    h = mission.home
+    return {
+        "fileType": "Plan",
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "groundStation": "QGroundControl",
+        "mission": {
+            "cruiseSpeed": float(cruise_speed),
+            "firmwareType": FIRMWARE[firmware],
+            "globalPlanAltitudeMode": ALTITUDE_MODE_RELATIVE,
+            "hoverSpeed": float(hover_speed),
+            "items": items,
+            "plannedHomePosition": [float(h[0]), float(h[1]), float(h[2])],
+            "vehicleType": VEHICLE[vehicle],
+            "version": 2,
+        },
+        "rallyPoints": {"points": [], "version": 2},
+        "version": 1,
+    }

@@ -1,0 +1,28 @@
+"""The ``QGC WPL 110`` waypoint text format (MAVLink mission items, tab separated).
+
+One line per item, 12 fields: index, current (1 for the home item), frame, command,
+param1..param4, latitude, longitude, altitude, autocontinue.  Item 0 is home (frame 0,
+absolute AMSL altitude, as ArduPilot and Mission Planner expect), then the take-off
+(command 22) and the waypoints (command 16) in frame 3, altitude above home.  Latitudes
+and longitudes have 9 decimals (0.1 mm), altitudes 4.  pymavlink's
+``mavwp.MAVWPLoader().load(file)`` reads it.
+"""
+
+from __future__ import annotations
+
+HEADER = "QGC WPL 110"
+
+
+def _line(idx, current, frame, cmd, p1, p2, p3, p4, lat, lon, alt, auto=1) -> str:
+    f = [str(idx), str(current), str(frame), str(cmd), f"{p1:.6f}", f"{p2:.6f}", f"{p3:.6f}", f"{p4:.6f}",
+         f"{lat:.9f}", f"{lon:.9f}", f"{alt:.4f}", str(auto)]
+    return "\t".join(f)
+
+
+def to_wpl(mission, acceptance_m: float = 1.0) -> str:
+    g, rel, h = mission.geo, mission.rel_alt, mission.home
+    lines = [HEADER, _line(0, 1, 0, 16, 0, 0, 0, 0, h[0], h[1], h[2])]
+    lines.append(_line(1, 0, 3, 22, 0, 0, 0, 0, g[0, 0], g[0, 1], rel[0]))
+    for k in range(1, len(g)):
+        lines.append(_line(k + 1, 0, 3, 16, 0, acceptance_m, 0, 0, g[k, 0], g[k, 1], rel[k]))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,317 @@
+"""A* on the 26-connected 3D grid (the paper's grid baseline), exact on Moving AI maps.
+
+Moves cost 1, sqrt 2, sqrt 3 cells (times the resolution); by default a move is allowed
+only when every cell of its bounding cube is free (no corner cutting, the Moving AI
+rule).  The octile heuristic is the exact obstacle-free cost, hence consistent: a cell is
+expanded at most once and the first time the goal is popped its cost is optimal.
+Ties on f are broken towards the smaller h (the deeper node), then by insertion order
+(the binary heap is deterministic), so a run is reproducible bit for bit.
+
+numba cannot read the clock, so the kernel runs in chunks of expansions and returns;
+the Python loop checks the time limit between chunks.  See ``docs/astar.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+from ..world.collision import segment_free
+from ..world.voxelize import DEFAULT_BUDGET_BYTES
+from . import register
+from ._grid import MOVE_COST, MOVES, SUB_MOVES, allowed_moves, cell_path_to_world, endpoint_cell, grid_for
+from .base import Param, PlannerSpec, SearchOutput
+
+SQ2 = math.sqrt(2.0)
+SQ3 = math.sqrt(3.0)
+# kernel status codes
+FOUND, EXHAUSTED, PAUSED, HEAP_FULL = 0, 1, 2, 3
+NO_PARENT = 31
+CHUNK = 250_000  # expansions between two clock checks (tens of milliseconds)
+BYTES_PER_CELL = 16  # g and state (two float64 per cell)
+# Heap keys are int64: f rounded to F_QUANTUM cells in the high bits, h rounded to
+# H_QUANTUM in the low H_BITS bits.  Rounding f makes paths of equal cost, summed in a
+# different order, tie exactly, and the tie goes to the deeper node (smaller h), which is
+# what keeps A* from flooding the octile metric's plateaus.  g stays exact; the first
+# goal popped is optimal to within F_QUANTUM cells.
+F_QUANTUM = 1e-6
+H_QUANTUM = 1e-3
+H_BITS = 20
+H_MAX = (1 << H_BITS) - 1
+# Cell state, a float in the second slot of the cell's record: gen * 64 + 32 (closed) +
+# parent move.  Cells with state < gen * 64 were not seen by the current search, so a
+# search starts without clearing the arrays.
+GEN_STEP = 64.0
+CLOSED = 32.0
+
+
+@njit(cache=True, inline="always")
+def octile(dx, dy, dz):
+    """Cost (in cells) of the cheapest obstacle-free 26-connected path over (dx, dy, dz)."""
+    a = abs(dx)
+    b = abs(dy)
+    c = abs(dz)
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    # a >= b >= c: c corner moves, b - c edge moves, a - b face moves
+    return SQ3 * c + SQ2 * (b - c) + (a - b)
+
+
+@njit(cache=True, inline="always")
+def heap_key(f, h):
+    hq = int(h * (1.0 / H_QUANTUM) + 0.5)
+    if hq > H_MAX:
+        hq = H_MAX
+    return (int(f * (1.0 / F_QUANTUM) + 0.5) << H_BITS) | hq
+
+
+@njit(cache=True, inline="always")
+def _push(hp, n, key, c):
+    """Sift a new (key, cell) entry up a heap stored as pairs hp[2i], hp[2i+1]."""
+    i = n
+    while i > 0:
+        p = (i - 1) >> 1
+        if hp[2 * p] <= key:
+            break
+        hp[2 * i] = hp[2 * p]
+        hp[2 * i + 1] = hp[2 * p + 1]
+        i = p
+    hp[2 * i] = key
+    hp[2 * i + 1] = c
+
+
+@njit(cache=True, inline="always")
+def _pop(hp, n):
+    """Remove the root of a heap of n entries (n >= 1); returns its cell."""
+    top = hp[1]
+    n -= 1
+    key = hp[2 * n]
+    c = hp[2 * n + 1]
+    i = 0
+    while True:
+        l = 2 * i + 1
+        if l >= n:
+            break
+        m = l
+        if l + 1 < n and hp[2 * l + 2] < hp[2 * l]:
+            m = l + 1
+        if hp[2 * m] >= key:
+            break
+        hp[2 * i] = hp[2 * m]
+        hp[2 * i + 1] = hp[2 * m + 1]
+        i = m
+    if n > 0:
+        hp[2 * i] = key
+        hp[2 * i + 1] = c
+    return top
+
+
+@njit(cache=True, inline="never")
+def _cut_ok(cm, org, res, ui, uj, uk, mx, my, mz):
+    """Corner cutting: the segment between the centres of padded cell (ui, uj, uk) and its
+    neighbour along (mx, my, mz) is free in the world (kept out of line: it is rare)."""
+    ax = org[0] + (ui - 0.5) * res
+    ay = org[1] + (uj - 0.5) * res
+    az = org[2] + (uk - 0.5) * res
+    return segment_free(cm, ax, ay, az, ax + mx * res, ay + my * res, az + mz * res)
+
+
+@njit(cache=True)
+def astar_kernel(occ, PY, PZ, off, subs, mcost, moves, goal, gen, rec, hp, ctr, budget, allow_cut, cm, org,
+                 res):
+    """Expand up to ``budget`` cells.  ``rec[2u]`` is g of cell u, ``rec[2u+1]`` its state
+    (see GEN_STEP); ``ctr`` = [heap size, expanded, max heap size] carries the search
+    between calls.  Returns FOUND, EXHAUSTED (open list empty), PAUSED (budget used) or
+    HEAP_FULL (grow ``hp`` and call again)."""
+    gi = goal // (PY * PZ)
+    gj = (goal // PZ) % PY
+    gk = goal % PZ
+    base = gen * GEN_STEP
+    closed = base + CLOSED
+    ok = np.zeros(26, np.uint8)
+    n = ctr[0]
+    peak = ctr[2]
+    done = 0
+    status = EXHAUSTED
+    cap = hp.shape[0] // 2
+    while n > 0:
+        if done >= budget:
+            status = PAUSED
+            break
+        if n + 26 > cap:
+            status = HEAP_FULL
+            break
+        u = _pop(hp, n)
+        n -= 1
+        su = rec[2 * u + 1]
+        if su >= closed:
+            continue  # a stale duplicate (lazy deletion)
+        rec[2 * u + 1] = su + CLOSED
+        done += 1
+        if u == goal:
+            status = FOUND
+            break
+        ui = u // (PY * PZ)
+        uj = (u // PZ) % PY
+        uk = u % PZ
+        gu = rec[2 * u]
+        allowed_moves(occ, u, off, subs, ok)
+        for m in range(26):
+            v = u + off[m]
+            if not ok[m]:
+                if not allow_cut or occ[v] != 0:
+                    continue
+                if not _cut_ok(cm, org, res, ui, uj, uk, moves[m, 0], moves[m, 1], moves[m, 2]):
+                    continue
+            sv = rec[2 * v + 1]
+            if sv >= closed:
+                continue
+            gv = gu + mcost[m]
+            if sv >= base and gv >= rec[2 * v]:
+                continue
+            rec[2 * v] = gv
+            rec[2 * v + 1] = base + m
+            h = octile(ui + moves[m, 0] - gi, uj + moves[m, 1] - gj, uk + moves[m, 2] - gk)
+            _push(hp, n, heap_key(gv + h, h), v)
+            n += 1
+            if n > peak:
+                peak = n
+    # counters live in locals in the loop and go back to ctr once
+    ctr[0] = n
+    ctr[1] += done
+    ctr[2] = peak
+    return status
+
+
+@njit(cache=True)
+def trace_cells(rec, off, start, goal, max_len):
+    """Flat cells from start to goal, following the parent moves back from the goal."""
+    out = np.empty(max_len, np.int64)
+    n = 0
+    c = goal
+    while True:
+        out[n] = c
+        n += 1
+        if c == start or n >= max_len:
+            break
+        c -= off[int(rec[2 * c + 1]) % 32]
+    return out[:n][::-1].copy()
+
+
+class _Workspace:
+    """Per-cell search records, reused between searches on the same grid (the generation
+    in each cell's state makes a fresh search without clearing them)."""
+
+    def __init__(self, cells: int):
+        self.rec = np.zeros(2 * cells, np.float64)  # zero pages: memory is touched only where searched
+        self.gen = 0
+        self.hp = np.empty(2 << 16, np.int64)
+
+    def next_gen(self) -> int:
+        self.gen += 1
+        if self.gen >= 2**40:  # state stays an exact integer in a float64; clear once in 10^12 searches
+            self.rec[:] = 0.0
+            self.gen = 1
+        return self.gen
+
+    def grow(self):
+        self.hp = np.concatenate([self.hp, np.empty_like(self.hp)])
+
+
+def search_cells(grid, start_ijk, goal_ijk, allow_cut=False, max_expansions=20_000_000, time_limit_s=60.0,
+                 cm=None, budget_bytes=DEFAULT_BUDGET_BYTES):
+    """A* between two cells of ``grid``.  Returns (reason or None, cells (K, 3) or None,
+    cost in cells (nan when none), expanded, open-list peak)."""
+    ws = grid.workspace(BYTES_PER_CELL, budget_bytes, _Workspace)
+    try:
+        return _search(grid, ws, start_ijk, goal_ijk, allow_cut, max_expansions, time_limit_s, cm)
+    finally:
+        grid.release(ws)
+
+
+def _search(grid, ws, start_ijk, goal_ijk, allow_cut, max_expansions, time_limit_s, cm):
+    PY, PZ = grid.padded[1:]
+    s, t = grid.flat(start_ijk), grid.flat(goal_ijk)
+    if grid.occ[s] or grid.occ[t]:
+        return "start or goal cell is blocked", None, math.nan, 0, 0
+    gen = ws.next_gen()
+    ws.rec[2 * s] = 0.0
+    ws.rec[2 * s + 1] = gen * GEN_STEP + NO_PARENT
+    h0 = octile(*(np.asarray(goal_ijk) - np.asarray(start_ijk)))
+    ws.hp[0] = heap_key(h0, h0)
+    ws.hp[1] = s
+    ctr = np.array([1, 0, 1], np.int64)
+    if cm is None:
+        cm = (np.zeros(16), np.zeros(16, np.int64))
+        allow_cut = False
+    t0 = time.perf_counter()
+    while True:
+        budget = min(CHUNK, max_expansions - int(ctr[1]))
+        status = astar_kernel(grid.occ, PY, PZ, grid.offsets, SUB_MOVES, MOVE_COST, MOVES, t, gen, ws.rec, ws.hp,
+                              ctr, budget, allow_cut, cm, grid.origin, grid.res)
+        expanded = int(ctr[1])
+        if status == FOUND:
+            cells = trace_cells(ws.rec, grid.offsets, s, t, expanded + 1)
+            return None, grid.unflat(cells), float(ws.rec[2 * t]), expanded, int(ctr[2])
+        if status == EXHAUSTED:
+            return "no path: every reachable cell was expanded", None, math.nan, expanded, int(ctr[2])
+        if status == HEAP_FULL:
+            ws.grow()
+            continue
+        if expanded >= max_expansions:
+            return f"node limit reached ({expanded} expansions)", None, math.nan, expanded, int(ctr[2])
+        if time.perf_counter() - t0 > time_limit_s:
+            return (f"time limit reached ({time_limit_s:g} s, {expanded} expansions)", None, math.nan,
+                    expanded, int(ctr[2]))
+
+
+PARAMS = [
+    Param("resolution", 0.0, float, 0.0, None,
+          doc="cell size (m); 0 = the world's voxel size, or 2 m on box/prism worlds (the paper city)"),
+    Param("allow_corner_cutting", False, bool,
+          doc="allow a move whose bounding cube has a blocked cell when the straight segment between "
+              "the cell centres is free in the world (default off: the Moving AI rule)"),
+    Param("max_expansions", 20_000_000, int, 1, None, doc="node limit: stop after this many expanded cells"),
+    Param("time_limit_s", 60.0, float, 0.0, None, doc="stop after this many seconds of search",
+          low_open=True),
+    Param("memory_budget_mb", DEFAULT_BUDGET_BYTES / 2**20, float, 1.0, None,
+          doc="refuse grids and search arrays larger than this (MiB), before allocating"),
+]
+
+
+def solve(problem, params, seed) -> SearchOutput:
+    world = problem.world
+    budget = params["memory_budget_mb"] * 2**20
+    grid, cached = grid_for(world, params["resolution"], budget)
+    extra = {"resolution": grid.res, "grid_shape": list(grid.shape), "grid_build_s": 0.0 if cached else grid.build_s,
+             "grid_cached": cached}
+    s = endpoint_cell(world, grid, problem.start, "start")
+    t = endpoint_cell(world, grid, problem.goal, "goal")
+    why, cells, cost, expanded, peak = search_cells(
+        grid, s, t, params["allow_corner_cutting"], params["max_expansions"], params["time_limit_s"],
+        world.model, budget)
+    extra["open_list_peak"] = peak
+    if cells is None:
+        return SearchOutput(False, why, np.zeros((0, 3)), expanded, extra=extra)
+    extra["grid_cost_m"] = cost * grid.res
+    path = cell_path_to_world(grid, cells, problem.start, problem.goal)
+    return SearchOutput(True, "reached goal", path, expanded, extra=extra)
+
+
+def warmup():
+    from ..world.city import random_city
+
+    w = random_city(0, size=(40, 40, 40), start=(5, 5, 1), goal=(35, 35, 20))
+    solve(type("P", (), {"world": w, "start": w.start, "goal": w.goal})(),
+          {p.name: p.default for p in PARAMS} | {"allow_corner_cutting": True}, 0)
+
+
+register(PlannerSpec("astar", solve, PARAMS, "A* on a 26-connected 3D grid (paper baseline; octile heuristic, "
+                     "no corner cutting)", paper=True, warmup=warmup))

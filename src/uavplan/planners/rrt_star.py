@@ -1,0 +1,353 @@
+"""RRT* (Karaman & Frazzoli 2011) and the kernel Informed RRT* shares.
+
+Each iteration samples (uniformly, the goal with a small bias, or - Informed RRT* once a
+path exists - inside the prolate hyperspheroid of points that could improve it), steers
+one step from the nearest node, picks the cheapest free parent among the nodes within
+the shrinking radius ``r = min(gamma * (log n / n)^(1/3), step)`` and rewires those
+neighbours through the new node when that is cheaper.  Cost is path length.  A rewire
+lowers the cost of the whole subtree (children lists), so every node's cost, and hence
+the best goal cost, only ever goes down.
+
+numba cannot read the clock, so the search runs in chunks of iterations; the tree lives
+in arrays between chunks and Python checks ``time_limit_s`` in between and records the
+best cost over time (``history``).  Everything the kernel decides depends only on the
+iteration count, never on where a chunk ends, so with the same seed a run with a larger
+iteration budget continues exactly the run with a smaller one.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+from ..world.collision import model_bounds, segment_free
+from . import register
+from ._tree import dist, nn_insert, nn_nearest, nn_table_size, nn_within, sample_uniform, trace_path
+from .base import Param, PlannerSpec, SearchOutput
+
+# int state S
+S_N, S_ITERS, S_ATTEMPTS, S_ACCEPTED, S_NGOAL, S_BEST = range(6)
+# float parameters P
+(P_STEP, P_THR, P_BIAS, P_GAMMA, P_INFORMED, P_CMIN, P_CBEST, P_CELL, P_REPORT) = range(9)
+# per-node int columns
+PARENT, NXT, CHILD, SIBLING = range(4)
+NEAR_CAP = 512  # neighbours considered per iteration (the radius keeps it far below this)
+REFRESH = 64  # iterations between updates of the sampling bound c_best
+
+
+@njit(cache=True)
+def _seed(seed):
+    np.random.seed(seed)
+
+
+@njit(cache=True)
+def _best_goal(nodes, cost, gl, ng, goal):
+    best = np.inf
+    bi = -1
+    for k in range(ng):
+        g = gl[k]
+        c = cost[g] + dist(nodes[g, 0], nodes[g, 1], nodes[g, 2], goal[0], goal[1], goal[2])
+        if c < best:
+            best = c
+            bi = g
+    return best, bi
+
+
+@njit(cache=True)
+def _sample_informed(lo, hi, start, goal, C, cmin, cbest, out):
+    """A uniform sample of {x in bounds : |x - start| + |x - goal| <= cbest}: from the
+    ellipsoid when it is the smaller set, else from the bounds, rejecting the rest."""
+    a = 0.5 * cbest
+    b = 0.5 * np.sqrt(max(cbest * cbest - cmin * cmin, 0.0))
+    vol_e = 4.0 / 3.0 * np.pi * a * b * b
+    vol_b = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
+    for _ in range(1000):
+        if vol_e < vol_b:
+            # uniform in the unit ball: a Gaussian direction, radius u^(1/3)
+            g0 = np.random.normal(0.0, 1.0)
+            g1 = np.random.normal(0.0, 1.0)
+            g2 = np.random.normal(0.0, 1.0)
+            gn = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+            if gn == 0.0:
+                continue
+            rad = np.random.random() ** (1.0 / 3.0) / gn
+            x0 = a * g0 * rad
+            x1 = b * g1 * rad
+            x2 = b * g2 * rad
+            for k in range(3):
+                out[k] = 0.5 * (start[k] + goal[k]) + C[k, 0] * x0 + C[k, 1] * x1 + C[k, 2] * x2
+            if lo[0] <= out[0] <= hi[0] and lo[1] <= out[1] <= hi[1] and lo[2] <= out[2] <= hi[2]:
+                return
+        else:
+            sample_uniform(lo, hi, out)
+            if (dist(out[0], out[1], out[2], start[0], start[1], start[2])
+                    + dist(out[0], out[1], out[2], goal[0], goal[1], goal[2]) <= cbest):
+                return
+    sample_uniform(lo, hi, out)  # (practically unreachable) keep the iteration going
+
+
+@njit(cache=True)
+def _unlink(T, c):
+    """Remove node c from its parent's children list."""
+    p = T[c, PARENT]
+    if T[p, CHILD] == c:
+        T[p, CHILD] = T[c, SIBLING]
+        return
+    s = T[p, CHILD]
+    while s != -1:
+        if T[s, SIBLING] == c:
+            T[s, SIBLING] = T[c, SIBLING]
+            return
+        s = T[s, SIBLING]
+
+
+@njit(cache=True)
+def _link(T, c, p):
+    T[c, PARENT] = p
+    T[c, SIBLING] = T[p, CHILD]
+    T[p, CHILD] = c
+
+
+@njit(cache=True)
+def _propagate(nodes, cost, T, root, stack):
+    """Recompute the costs of root's subtree from root's (just lowered) cost."""
+    top = 0
+    stack[top] = root
+    top += 1
+    while top > 0:
+        top -= 1
+        p = stack[top]
+        c = T[p, CHILD]
+        while c != -1:
+            cost[c] = cost[p] + dist(nodes[p, 0], nodes[p, 1], nodes[p, 2],
+                                     nodes[c, 0], nodes[c, 1], nodes[c, 2])
+            stack[top] = c
+            top += 1
+            c = T[c, SIBLING]
+
+
+@njit(cache=True)
+def rrt_star_chunk(cm, start, goal, nodes, cost, T, head, dims, gl, S, P, C, stack, iters):
+    """Run ``iters`` more iterations on the tree held in the arrays."""
+    lo, hi = model_bounds(cm)
+    cell = P[P_CELL]
+    step = P[P_STEP]
+    near = np.empty(NEAR_CAP, np.int64)
+    nc = np.empty(NEAR_CAP)
+    s = np.empty(3)
+    cap = nodes.shape[0]
+    for _ in range(iters):
+        n = S[S_N]
+        if n >= cap:
+            break
+        it = S[S_ITERS]
+        S[S_ITERS] = it + 1
+        if it % REFRESH == 0 and S[S_NGOAL] > 0:
+            P[P_CBEST] = _best_goal(nodes, cost, gl, S[S_NGOAL], goal)[0]
+        # sample
+        if P[P_INFORMED] > 0.0 and P[P_CBEST] < np.inf:
+            _sample_informed(lo, hi, start, goal, C, P[P_CMIN], P[P_CBEST], s)
+        elif np.random.random() < P[P_BIAS]:
+            s[0] = goal[0]
+            s[1] = goal[1]
+            s[2] = goal[2]
+        else:
+            sample_uniform(lo, hi, s)
+        # steer from the nearest node
+        k = nn_nearest(nodes, n, T[:, NXT], head, lo, cell, dims, s[0], s[1], s[2])
+        L = dist(s[0], s[1], s[2], nodes[k, 0], nodes[k, 1], nodes[k, 2])
+        if L == 0.0:
+            continue
+        f = min(step, L) / L
+        x = nodes[k, 0] + f * (s[0] - nodes[k, 0])
+        y = nodes[k, 1] + f * (s[1] - nodes[k, 1])
+        z = nodes[k, 2] + f * (s[2] - nodes[k, 2])
+        S[S_ATTEMPTS] += 1
+        if not segment_free(cm, nodes[k, 0], nodes[k, 1], nodes[k, 2], x, y, z):
+            continue
+        S[S_ACCEPTED] += 1
+        # neighbours within the shrinking radius (the nearest node always qualifies)
+        r = min(P[P_GAMMA] * (np.log(n + 1.0) / (n + 1.0)) ** (1.0 / 3.0), step)
+        r = max(r, f * L)
+        m = nn_within(nodes, n, T[:, NXT], head, lo, cell, dims, x, y, z, r, near)
+        for q in range(m):
+            j = near[q]
+            nc[q] = cost[j] + dist(nodes[j, 0], nodes[j, 1], nodes[j, 2], x, y, z)
+        # cheapest free parent: try candidates in increasing cost order
+        par = -1
+        pc = np.inf
+        for _t in range(m):
+            bq = -1
+            bv = np.inf
+            for q in range(m):
+                if nc[q] < bv:
+                    bv = nc[q]
+                    bq = q
+            if bq == -1:
+                break
+            j = near[bq]
+            nc[bq] = np.inf
+            if j == k or segment_free(cm, nodes[j, 0], nodes[j, 1], nodes[j, 2], x, y, z):
+                par = j
+                pc = bv
+                break
+        if par == -1:  # the nearest node sees the new point; round-off in the radius only
+            par = k
+            pc = cost[k] + f * L
+        nodes[n, 0] = x
+        nodes[n, 1] = y
+        nodes[n, 2] = z
+        cost[n] = pc
+        T[n, CHILD] = -1
+        _link(T, n, par)
+        nn_insert(nodes, T[:, NXT], head, lo, cell, dims, n)
+        S[S_N] = n + 1
+        # rewire the neighbours through the new node
+        for q in range(m):
+            j = near[q]
+            if j == par:
+                continue
+            cj = pc + dist(nodes[j, 0], nodes[j, 1], nodes[j, 2], x, y, z)
+            if cj < cost[j] and segment_free(cm, x, y, z, nodes[j, 0], nodes[j, 1], nodes[j, 2]):
+                _unlink(T, j)
+                _link(T, j, n)
+                cost[j] = cj
+                _propagate(nodes, cost, T, j, stack)
+        # goal candidates: nodes close to the goal that see it
+        if dist(x, y, z, goal[0], goal[1], goal[2]) <= P[P_THR] and segment_free(
+                cm, x, y, z, goal[0], goal[1], goal[2]):
+            gl[S[S_NGOAL]] = n
+            S[S_NGOAL] += 1
+            if P[P_CBEST] == np.inf:
+                P[P_CBEST] = _best_goal(nodes, cost, gl, S[S_NGOAL], goal)[0]
+    best, bi = _best_goal(nodes, cost, gl, S[S_NGOAL], goal)
+    P[P_REPORT] = best
+    S[S_BEST] = bi
+
+
+def default_gamma(lo, hi) -> float:
+    """The RRT* constant for d = 3: 2 (1 + 1/d)^(1/d) (vol / unit-ball vol)^(1/d), with the
+    whole bounds as the (over-estimated) free volume."""
+    vol = float(np.prod(np.asarray(hi) - np.asarray(lo)))
+    return 2.0 * (4.0 / 3.0) ** (1.0 / 3.0) * (vol / (4.0 / 3.0 * math.pi)) ** (1.0 / 3.0)
+
+
+def rotation_to_world(start, goal) -> np.ndarray:
+    """Rotation taking the x axis to the start-goal direction (Gammell et al. 2014)."""
+    a1 = (goal - start) / np.linalg.norm(goal - start)
+    M = np.outer(a1, [1.0, 0.0, 0.0])
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.linalg.det(U) * np.linalg.det(Vt)])
+    return U @ D @ Vt
+
+
+def solve_star(problem, params, seed, informed: bool) -> SearchOutput:
+    t0 = time.perf_counter()
+    world, start, goal = problem.world, problem.start, problem.goal
+    cm = world.model
+    if world.segment_free(start, goal):
+        path = np.array([start, goal], float)
+        return SearchOutput(True, "start sees the goal", path, 1,
+                            history=[(time.perf_counter() - t0, float(np.linalg.norm(goal - start)))])
+    iters_max = params["max_iterations"]
+    limit = params["time_limit_s"]
+    cap = min(params["max_nodes"], iters_max + 1)
+    step = params["step_size"]
+    cell = 2.0 * step
+    lo, hi = world.lo, world.hi
+    dims = np.array([max(1, int(np.ceil((hi[a] - lo[a]) / cell))) for a in range(3)], np.int64)
+    nodes = np.empty((cap, 3))
+    cost = np.empty(cap)
+    T = np.full((cap, 4), -1, np.int64)
+    head = np.full(nn_table_size(dims), -1, np.int64)  # capped: see _tree
+    gl = np.empty(cap, np.int64)
+    stack = np.empty(cap, np.int64)
+    S = np.zeros(6, np.int64)
+    nodes[0] = start
+    cost[0] = 0.0
+    nn_insert(nodes, T[:, NXT], head, lo, cell, dims, 0)
+    S[S_N] = 1
+    S[S_BEST] = -1
+    gamma = params["gamma"] if params["gamma"] > 0 else default_gamma(lo, hi)
+    goal_radius = params["goal_radius"] if params["goal_radius"] > 0 else step
+    P = np.array([step, goal_radius, params["goal_bias"], gamma, float(informed),
+                  float(np.linalg.norm(goal - start)), np.inf, cell, np.inf])
+    C = rotation_to_world(start, goal)
+    _seed(seed)
+    history = []
+    chunk = 128
+    stop = "iteration budget"
+    while S[S_ITERS] < iters_max:
+        if S[S_N] >= cap:
+            stop = f"node limit ({cap} nodes)"
+            break
+        k = min(chunk, iters_max - int(S[S_ITERS]))
+        c0 = time.perf_counter()
+        rrt_star_chunk(cm, start, goal, nodes, cost, T, head, dims, gl, S, P, C, stack, k)
+        now = time.perf_counter()
+        if P[P_REPORT] < np.inf and (not history or P[P_REPORT] < history[-1][1]):
+            history.append((now - t0, float(P[P_REPORT])))
+        if limit > 0 and now - t0 >= limit:
+            stop = f"time limit {limit:g} s"
+            break
+        # aim at ~2 ms chunks: the clock is checked often, the call overhead stays small
+        if now - c0 < 1e-3:
+            chunk = min(chunk * 2, 1 << 16)
+    n = int(S[S_N])
+    tree = {"nodes": nodes[:n].copy(), "parent": T[:n, PARENT].copy(), "cost": cost[:n].copy()}
+    extra = {"iterations": int(S[S_ITERS]), "goal_candidates": int(S[S_NGOAL]), "stopped_by": stop,
+             "gamma": float(gamma)}
+    if S[S_BEST] == -1:
+        return SearchOutput(False, f"no path within the {stop}", np.zeros((0, 3)), n,
+                            int(S[S_ATTEMPTS]), int(S[S_ACCEPTED]), tree, history, extra)
+    path = trace_path(nodes, T[:, PARENT], int(S[S_BEST]))
+    if np.any(path[-1] != goal):
+        path = np.vstack([path, goal])
+    return SearchOutput(True, f"best of {int(S[S_ITERS])} iterations (stopped by {stop})", path, n,
+                        int(S[S_ATTEMPTS]), int(S[S_ACCEPTED]), tree, history, extra)
+
+
+def star_params(step_default: float) -> list[Param]:
+    return [
+        Param("step_size", step_default, float, 0.0, None, low_open=True,
+              doc="steering step (m), also the cap of the rewiring radius"),
+        Param("goal_radius", 0.0, float, 0.0, None,
+              doc="a node within this distance (m) that sees the goal is joined to it (the path "
+                  "always ends exactly at the goal); 0: the step size"),
+        Param("goal_bias", 0.05, float, 0.0, 1.0, doc="probability of sampling the goal"),
+        Param("gamma", 0.0, float, 0.0, None,
+              doc="radius constant of r = gamma (log n / n)^(1/3); 0: the RRT* bound from the "
+                  "bounds' volume"),
+        Param("max_iterations", 1_000_000, int, 1, 100_000_000, doc="iteration budget"),
+        Param("time_limit_s", 1.0, float, 0.0, None,
+              doc="time budget (s) of the search; 0: none (then runs are seed-reproducible)"),
+        Param("max_nodes", 500_000, int, 2, 50_000_000, doc="memory cap on the tree size"),
+    ]
+
+
+PARAMS = star_params(40.0)
+
+
+def solve(problem, params, seed) -> SearchOutput:
+    return solve_star(problem, params, seed, informed=False)
+
+
+def warmup():
+    from ..world.model import Box, World
+    from .base import Problem
+
+    # a wall between start and goal, so that the whole kernel (rewiring included) compiles
+    w = World((0, 0, 0), (100, 100, 100), [Box((40, 0, 0), (60, 100, 60))], start=(5, 50, 5),
+              goal=(95, 50, 5))
+    d = {p.name: p.default for p in PARAMS}
+    d.update(max_iterations=300, time_limit_s=0.0)
+    for informed in (False, True):
+        solve_star(Problem(w, w.start, w.goal), d, 0, informed)
+
+
+register(PlannerSpec("rrt_star", solve, PARAMS,
+                     "RRT*: asymptotically optimal RRT with rewiring (anytime; time or iteration budget)",
+                     warmup=warmup))

@@ -1,0 +1,576 @@
+"""Post-processor: turn a planner's raw path into a short path a vehicle can fly.
+
+1. **Shortcutting** (every check exact, in the world inflated by ``clearance_m``): a
+   greedy forward pass (keep extending a straight leg vertex by vertex while it stays
+   free), random partial shortcuts (cut one corner between points of its two legs, or
+   join two random points of the path, whenever the chord is free) and a greedy
+   line-of-sight pass (from each kept vertex jump to the farthest visible one).  Every
+   replacement is a chord of the sub-path it replaces, so the path only gets shorter.
+2. **Room for the arcs**: the shortcut path is taut, its corners touch the obstacles
+   they wrap, and an arc, which cuts a corner on its inside, would enter them.  Two
+   corners too close for two arcs are merged into one where their outer legs meet; a
+   corner whose arc collides is moved outwards along its bisector by about the arc's
+   depth ``R (sec(phi/2) - 1)`` when the new legs and arc are free.
+3. **Turn-limited filleting**: every corner becomes a circular arc of radius
+   ``R = 1.2 * 10 m / max_turn`` (radians), tangent to both legs.  Sampled every 10 m
+   along the curve (SPEC section 3) an arc of radius R turns by 10/R per sample, so R
+   meets the limit with 20 % to spare for the points where arcs and legs meet.  An arc
+   that still meets an obstacle is retried with half the radius (``retries`` times),
+   then the corner is left sharp; where two corners' arcs do not both fit on the leg
+   between them, both radii shrink.  An arc is shorter than the tangent legs it replaces.
+4. **Verification**: the curve must be free in the planning world and not longer than
+   the raw path (else the corners are filleted without step 2, else the shortcut path
+   is returned); it is resampled every 10 m to measure its largest turn.  When the turn
+   limit is not met the random shortcuts are redrawn (``restarts``); a turn limit or a
+   clearance still not met is reported in ``PostprocessInfo.message``, never hidden.
+
+Clearance: ``clearance_m`` inflates the obstacles for every check (see
+:func:`inflated_model`; boxes grow by a cube, prisms by a disc around the footprint, so
+a curve free there keeps at least ``clearance_m`` Euclidean distance).  The front door
+passes its airspace-inflated world instead (``plan(..., clearance_m=...)`` already
+raises the world's margin), so search and curve share one clearance.  A raw segment
+closer than the clearance stays usable (the result is never less free than the input)
+and the shortfall is reported.  The bounds (and the ground) get no clearance.
+
+The input path must be free in ``world`` (what every planner returns).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .metrics import path_length, resample, turning_angles
+from .planners.base import Param
+from .world.collision import F_MARGIN, polyline_first_collision, segment_free
+
+#: options every method takes (the front door's ``postprocess=`` switch and its settings;
+#: the clearance is the airspace option ``clearance_m``, applied to search and curve alike)
+POSTPROCESS_PARAMS = [
+    Param("postprocess", None, bool,
+          doc="shortcut + turn-limited filleting of the raw path (replaces the B-spline smoothing); "
+              "default: on, except for the paper-faithful planners (drrt, rrt)"),
+    Param("max_turn_deg", 45.0, float, 0.0, 180.0, low_open=True,
+          doc="post-processing: largest turn of the curve resampled every 10 m"),
+    Param("shortcut_tries", 200, int, 0, 1_000_000,
+          doc="post-processing: random partial shortcuts per draw"),
+    Param("postprocess_restarts", 3, int, 1, 100,
+          doc="post-processing: shortcut draws tried until the turn limit is met"),
+]
+
+SAMPLE_SPACING_M = 10.0  # SPEC section 3: smoothed turns are measured at 10 m spacing
+RADIUS_SAFETY = 1.2
+ARC_STEP_RAD = math.radians(5.0)  # chord angle of the sampled arcs
+
+
+@dataclass
+class PostprocessInfo:
+    length_in_m: float = 0.0
+    shortcut_length_m: float = 0.0
+    length_out_m: float = 0.0
+    shortcut_vertices: int = 0
+    radius_m: float = 0.0
+    fillets: int = 0  # corners replaced by a full-radius arc
+    fillets_reduced: int = 0  # arcs shrunk below the radius (tight corner or obstacle)
+    sharp_corners: int = 0  # corners left sharp (no free arc found)
+    max_turn_deg: float = 0.0  # of the result resampled every 10 m
+    turn_limit_met: bool = True
+    clearance_met: bool = True
+    runs: int = 1  # shortcut draws made (see ``restarts``)
+    merged: int = 0  # pairs of close corners replaced by one corner
+    pushed: int = 0  # corner vertices moved outwards to make room for their arc
+    fallback: str = ""  # "" or "shortcut": what was returned when the curve failed
+    notes: list = field(default_factory=list)
+
+    @property
+    def message(self) -> str:
+        return "; ".join(self.notes)
+
+    def to_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k != "notes"}
+        d["message"] = self.message
+        return d
+
+
+# ----------------------------------------------------------------------- kernels
+
+
+@njit(cache=True, inline="always")
+def _seg_free(cm, a, b):
+    return segment_free(cm, a[0], a[1], a[2], b[0], b[1], b[2])
+
+
+@njit(cache=True)
+def _forward_pass(cm, P):
+    """Greedy forward shortcut: from the current vertex, keep the farthest vertex that is
+    reached by extending one leg vertex by vertex while it stays free.  O(n) checks."""
+    n = P.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    i = 0
+    while i < n - 1:
+        j = i + 1
+        while j + 1 < n and _seg_free(cm, P[i], P[j + 1]):
+            j += 1
+        keep[j] = True
+        i = j
+    return keep
+
+
+@njit(cache=True)
+def _los_pass(cm, P):
+    """Greedy line of sight: from each kept vertex jump to the farthest visible vertex
+    (the next one, a raw segment, when none farther is visible).  O(n^2) checks worst
+    case, so it runs last, on the already short path."""
+    n = P.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    i = 0
+    while i < n - 1:
+        j = n - 1
+        while j > i + 1 and not _seg_free(cm, P[i], P[j]):
+            j -= 1
+        keep[j] = True
+        i = j
+    return keep
+
+
+@njit(cache=True)
+def _cumlen(B, m, s):
+    s[0] = 0.0
+    for i in range(1, m):
+        s[i] = s[i - 1] + np.sqrt((B[i, 0] - B[i - 1, 0]) ** 2 + (B[i, 1] - B[i - 1, 1]) ** 2
+                                  + (B[i, 2] - B[i - 1, 2]) ** 2)
+
+
+@njit(cache=True)
+def _random_shortcuts(cm, P, tries, seed):
+    """Random partial shortcuts.  Half the tries cut one corner (a point on each leg of a
+    random vertex), half join two random points anywhere on the path; a free chord
+    replaces what lies between its ends."""
+    np.random.seed(seed)
+    cap = P.shape[0] + 2 * tries + 2
+    B = np.empty((cap, 3))
+    T = np.empty((cap, 3))
+    m = P.shape[0]
+    B[:m] = P
+    s = np.empty(cap)
+    p1 = np.empty(3)
+    p2 = np.empty(3)
+    for _ in range(tries):
+        if m < 3:
+            break
+        if np.random.random() < 0.5:
+            # corner cut at vertex k: p1 on leg (k-1, k), p2 on leg (k, k+1)
+            k = 1 + int(np.random.random() * (m - 2))
+            u1 = np.random.random()
+            u2 = np.random.random()
+            for a in range(3):
+                p1[a] = B[k, a] + u1 * (B[k - 1, a] - B[k, a])
+                p2[a] = B[k, a] + u2 * (B[k + 1, a] - B[k, a])
+            sa = k - 1  # p1 lies on segment sa, p2 on segment sb
+            sb = k
+        else:
+            _cumlen(B, m, s)
+            total = s[m - 1]
+            x1 = np.random.random() * total
+            x2 = np.random.random() * total
+            if x1 > x2:
+                x1, x2 = x2, x1
+            sa = 0
+            while sa < m - 2 and s[sa + 1] < x1:
+                sa += 1
+            sb = sa
+            while sb < m - 2 and s[sb + 1] < x2:
+                sb += 1
+            if sb == sa:
+                continue  # both on one segment: nothing to gain
+            la = s[sa + 1] - s[sa]
+            lb = s[sb + 1] - s[sb]
+            fa = (x1 - s[sa]) / la if la > 0.0 else 0.0
+            fb = (x2 - s[sb]) / lb if lb > 0.0 else 0.0
+            for a in range(3):
+                p1[a] = B[sa, a] + fa * (B[sa + 1, a] - B[sa, a])
+                p2[a] = B[sb, a] + fb * (B[sb + 1, a] - B[sb, a])
+        if not segment_free(cm, p1[0], p1[1], p1[2], p2[0], p2[1], p2[2]):
+            continue
+        # new path: B[0..sa], p1, p2, B[sb+1..]
+        t = 0
+        for i in range(sa + 1):
+            T[t] = B[i]
+            t += 1
+        T[t] = p1
+        t += 1
+        T[t] = p2
+        t += 1
+        for i in range(sb + 1, m):
+            T[t] = B[i]
+            t += 1
+        B[:t] = T[:t]
+        m = t
+    return B[:m].copy()
+
+
+@njit(cache=True)
+def _arc_free(cmc, pts, k0, k1):
+    for i in range(k0, k1 - 1):
+        if not segment_free(cmc, pts[i, 0], pts[i, 1], pts[i, 2], pts[i + 1, 0], pts[i + 1, 1],
+                            pts[i + 1, 2]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _corner(a, v, c, u_in, u_out):
+    """Unit directions a->v, v->c into u_in, u_out; returns the turning angle (0 when a
+    leg has zero length)."""
+    li = 0.0
+    lo = 0.0
+    for k in range(3):
+        u_in[k] = v[k] - a[k]
+        u_out[k] = c[k] - v[k]
+        li += u_in[k] * u_in[k]
+        lo += u_out[k] * u_out[k]
+    li = np.sqrt(li)
+    lo = np.sqrt(lo)
+    if li == 0.0 or lo == 0.0:
+        return 0.0
+    d = 0.0
+    for k in range(3):
+        u_in[k] /= li
+        u_out[k] /= lo
+        d += u_in[k] * u_out[k]
+    return np.arccos(min(1.0, max(-1.0, d)))
+
+
+@njit(cache=True)
+def _arc_points(v, u_in, u_out, phi, r, arc_step, buf):
+    """Sample the arc of radius r tangent to both legs of the corner at v into buf;
+    returns the number of points (0 when the corner is straight or a hairpin)."""
+    if phi < 1e-9 or phi > np.pi - 1e-6:
+        return 0
+    nx = u_out[0] - np.cos(phi) * u_in[0]
+    ny = u_out[1] - np.cos(phi) * u_in[1]
+    nz = u_out[2] - np.cos(phi) * u_in[2]
+    nn = np.sqrt(nx * nx + ny * ny + nz * nz)
+    if nn < 1e-12:
+        return 0
+    nx /= nn
+    ny /= nn
+    nz /= nn
+    t = r * np.tan(0.5 * phi)
+    npts = min(buf.shape[0], max(2, int(np.ceil(phi / arc_step)) + 1))
+    # T1 = v - t u_in; centre = T1 + r n; p(th) = T1 + r (1 - cos th) n + r sin(th) u_in
+    for q in range(npts):
+        th = phi * q / (npts - 1)
+        ct = np.cos(th)
+        st = np.sin(th)
+        buf[q, 0] = v[0] - t * u_in[0] + r * (1.0 - ct) * nx + r * st * u_in[0]
+        buf[q, 1] = v[1] - t * u_in[1] + r * (1.0 - ct) * ny + r * st * u_in[1]
+        buf[q, 2] = v[2] - t * u_in[2] + r * (1.0 - ct) * nz + r * st * u_in[2]
+    for a in range(3):  # the exact tangent points, where the arc joins the legs
+        buf[0, a] = v[a] - t * u_in[a]
+        buf[npts - 1, a] = v[a] + t * u_out[a]
+    return npts
+
+
+@njit(cache=True)
+def _push_out(cmc, S, R, arc_step):
+    """Make room for the arcs: a corner of a taut path touches the obstacle it wraps,
+    so the arc, which lies inside the corner, would enter it.  Such a corner vertex is
+    moved outwards along its bisector by about the arc's depth R (sec(phi/2) - 1),
+    when both new legs and the new arc are free.  Corners are visited in order, each
+    seeing its predecessor's new position.  Returns how many vertices moved."""
+    m = S.shape[0]
+    buf = np.empty((int(np.pi / arc_step) + 4, 3))
+    u_in = np.empty(3)
+    u_out = np.empty(3)
+    w = np.empty(3)
+    v2 = np.empty(3)
+    moved = 0
+    for k in range(1, m - 1):
+        phi = _corner(S[k - 1], S[k], S[k + 1], u_in, u_out)
+        r = R
+        np_ = _arc_points(S[k], u_in, u_out, phi, r, arc_step, buf)
+        if np_ == 0 or _arc_free(cmc, buf, 0, np_):
+            continue
+        wn = 0.0
+        for a in range(3):
+            w[a] = u_out[a] - u_in[a]  # points into the corner
+            wn += w[a] * w[a]
+        wn = np.sqrt(wn)
+        if wn < 1e-12:
+            continue
+        depth = R * (1.0 / np.cos(0.5 * phi) - 1.0)
+        for f in (1.0, 1.5, 2.0, 3.0, 0.5):
+            for a in range(3):
+                v2[a] = S[k, a] - f * depth * w[a] / wn
+            if not (_seg_free(cmc, S[k - 1], v2) and _seg_free(cmc, v2, S[k + 1])):
+                continue
+            phi2 = _corner(S[k - 1], v2, S[k + 1], u_in, u_out)
+            np_ = _arc_points(v2, u_in, u_out, phi2, r, arc_step, buf)
+            if np_ > 0 and _arc_free(cmc, buf, 0, np_):
+                S[k] = v2
+                moved += 1
+                break
+    return moved
+
+
+@njit(cache=True)
+def _fillet(cmc, S, R, arc_step, retries):
+    """Replace each corner of S by a tangent arc (see the module docstring).  Returns the
+    sampled curve and counts (full arcs, reduced arcs, sharp corners)."""
+    m = S.shape[0]
+    L = np.zeros(m)
+    for i in range(m - 1):
+        L[i] = np.sqrt((S[i + 1, 0] - S[i, 0]) ** 2 + (S[i + 1, 1] - S[i, 1]) ** 2
+                       + (S[i + 1, 2] - S[i, 2]) ** 2)
+    u_in = np.empty(3)
+    u_out = np.empty(3)
+    phi = np.zeros(m)
+    tan_h = np.zeros(m)
+    for k in range(1, m - 1):
+        phi[k] = _corner(S[k - 1], S[k], S[k + 1], u_in, u_out)
+        tan_h[k] = np.tan(0.5 * phi[k]) if phi[k] < np.pi - 1e-6 else np.inf
+    # radius per corner: the full R unless the tangent lengths of the corners at both
+    # ends of a leg do not fit on it
+    Rk = np.zeros(m)
+    for k in range(1, m - 1):
+        if phi[k] < 1e-9 or not np.isfinite(tan_h[k]):
+            continue
+        r = R
+        for seg, other in ((k - 1, k - 1), (k, k + 1)):
+            need = R * tan_h[k]
+            if 0 < other < m - 1 and other != k and np.isfinite(tan_h[other]):
+                need += R * tan_h[other]
+            if need > L[seg]:
+                r = min(r, R * L[seg] / need)
+        Rk[k] = r
+    nb = int(np.pi / arc_step) + 4
+    out = np.empty((2 + m * nb, 3))
+    buf = np.empty((nb, 3))
+    n = 0
+    out[n] = S[0]
+    n += 1
+    full = 0
+    reduced = 0
+    sharp = 0
+    for k in range(1, m - 1):
+        r = Rk[k]
+        placed = False
+        if r > 0.0:
+            _corner(S[k - 1], S[k], S[k + 1], u_in, u_out)
+            for attempt in range(retries + 1):
+                npts = _arc_points(S[k], u_in, u_out, phi[k], r, arc_step, buf)
+                if npts == 0:
+                    break
+                # only the arc needs a check: the legs are pieces of the shortcut path
+                if _arc_free(cmc, buf, 0, npts):
+                    for q in range(npts):
+                        out[n] = buf[q]
+                        n += 1
+                    placed = True
+                    if attempt == 0 and r >= R:
+                        full += 1
+                    else:
+                        reduced += 1
+                    break
+                r *= 0.5
+        if not placed:
+            out[n] = S[k]
+            n += 1
+            if phi[k] >= 1e-9:
+                sharp += 1
+    out[n] = S[m - 1]
+    n += 1
+    return out[:n].copy(), full, reduced, sharp
+
+
+# ----------------------------------------------------------------------- driver
+
+
+def _dedupe(path: np.ndarray) -> np.ndarray:
+    keep = np.ones(len(path), bool)
+    keep[1:] = np.any(np.diff(path, axis=0) != 0.0, axis=1)
+    return path[keep]
+
+
+def turn_radius(max_turn_deg: float, spacing: float = SAMPLE_SPACING_M) -> float:
+    """Arc radius that keeps the 10 m-resampled turn under ``max_turn_deg``."""
+    return RADIUS_SAFETY * spacing / math.radians(max_turn_deg)
+
+
+def inflated_model(cm, margin: float):
+    """The compiled model of the same world with every obstacle inflated by ``margin``.
+
+    Only the margin field of the float buffer changes: the kernels pad both the cells
+    they visit and every obstacle test by that field, and the cell index lists each
+    obstacle under every cell its footprint overlaps, so an obstacle within ``margin``
+    of a segment is still found.  A copy of one buffer instead of a rebuilt world keeps
+    this cheap enough to run on every plan (no cache needed)."""
+    F, I = cm
+    if margin <= F[F_MARGIN]:
+        return cm
+    F2 = F.copy()
+    F2[F_MARGIN] = margin
+    return (F2, I)
+
+
+def shortcut(cm, path: np.ndarray, tries: int = 200, seed: int = 0) -> np.ndarray:
+    """Shortcut ``path`` with chords free in the compiled model ``cm`` (step 1 of the
+    module docstring)."""
+    P = np.ascontiguousarray(_dedupe(np.asarray(path, float).reshape(-1, 3)))
+    if len(P) < 3:
+        return P.copy()
+    P = P[_forward_pass(cm, P)]
+    if tries > 0 and len(P) >= 3:
+        P = _random_shortcuts(cm, np.ascontiguousarray(P), int(tries), int(seed))
+    P = np.ascontiguousarray(_dedupe(P))
+    return P[_los_pass(cm, P)]
+
+
+def _merge_close_corners(cmc, S: np.ndarray, R: float, max_merges: int = 32) -> tuple[np.ndarray, int]:
+    """Two corners too close for both arcs (their tangent lengths overlap on the leg
+    between them) become one corner: the point where the outer legs' lines meet (the
+    midpoint of their closest approach), outside both, so one arc of the full radius
+    can take the whole turn.  Accepted when the two new legs are free."""
+    S = S.copy()
+    merges = 0
+    tried = set()
+    for _ in range(max_merges):
+        m = len(S)
+        if m < 4:
+            break
+        d = np.diff(S, axis=0)
+        L = np.linalg.norm(d, axis=1)
+        if np.any(L == 0):
+            break
+        u = d / L[:, None]
+        phi = np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0))  # corner k = index k-1
+        th = np.tan(0.5 * np.minimum(phi, np.pi - 1e-6))
+        need = R * (th[:-1] + th[1:])  # leg k (1..m-3) between corners k and k+1
+        over = need / L[1:-1]
+        order = [k for k in np.argsort(-over) if over[k] > 1.0 and tuple(S[k + 1]) not in tried]
+        if not order:
+            break
+        k = int(order[0]) + 1  # corners k and k+1 (vertex indices)
+        tried.add(tuple(S[k]))
+        a, da = S[k - 1], u[k - 1]
+        b, db = S[k + 2], -u[k + 1]
+        # closest points a + s da, b + t db of the two outer legs' lines
+        w0 = a - b
+        bb = float(da @ db)
+        den = 1.0 - bb * bb
+        if den < 1e-9:
+            continue
+        s_ = (bb * float(db @ w0) - float(da @ w0)) / den
+        t_ = (float(db @ w0) - bb * float(da @ w0)) / den
+        if s_ <= L[k - 1] or t_ <= L[k + 1]:
+            continue  # the lines meet behind a corner: no single corner replaces the pair
+        v = 0.5 * ((a + s_ * da) + (b + t_ * db))
+        if not (segment_free(cmc, *a, *v) and segment_free(cmc, *v, *b)):
+            continue
+        S = np.concatenate([S[:k], v[None], S[k + 2:]])
+        merges += 1
+    return np.ascontiguousarray(S), merges
+
+
+def postprocess(world, path, max_turn_deg: float = 45.0, clearance_m: float = 0.0,
+                shortcut_tries: int = 200, seed: int = 0, restarts: int = 3, retries: int = 3):
+    """Shortcut and fillet ``path`` (free in ``world``).  Returns (curve, shortcut path,
+    PostprocessInfo); the curve is free in ``world`` and no longer than ``path``.
+
+    When the turn limit is not met, the random shortcuts are redrawn (seeds seed + 1,
+    ...; up to ``restarts`` runs in all): another shortcut path often leaves the corners
+    more room.  The first run that meets the limit is kept, else the one with the
+    smallest turn."""
+    best = None
+    for k in range(max(1, restarts)):
+        out = _postprocess_once(world, path, max_turn_deg, clearance_m, shortcut_tries, seed + k, retries)
+        if best is None or out[2].max_turn_deg < best[2].max_turn_deg:
+            best = out
+        if out[2].turn_limit_met:
+            break
+    best[2].runs = k + 1
+    return best
+
+
+def _postprocess_once(world, path, max_turn_deg, clearance_m, shortcut_tries, seed, retries):
+    raw = np.asarray(path, float).reshape(-1, 3)
+    info = PostprocessInfo(length_in_m=path_length(raw))
+    if len(raw) < 2:
+        info.shortcut_length_m = info.length_out_m = info.length_in_m
+        return raw.copy(), raw.copy(), info
+    cmc = inflated_model(world.model, clearance_m)
+    # a raw segment closer to an obstacle than the clearance stays usable: the result
+    # must never be less free than the input (the message reports the shortfall)
+    S = shortcut(cmc, raw, shortcut_tries, seed)
+    if not world.path_free(S) or path_length(S) > info.length_in_m:
+        info.notes.append("shortcut failed the final check; raw path kept")
+        S = np.ascontiguousarray(_dedupe(raw))
+    S = np.ascontiguousarray(S)
+    info.shortcut_length_m = path_length(S)
+    info.shortcut_vertices = int(len(S))
+    R = turn_radius(max_turn_deg)
+    info.radius_m = R
+    corners, info.merged = _merge_close_corners(cmc, S, R)
+    pushed = int(_push_out(cmc, corners, R, ARC_STEP_RAD))
+    # merging and pushing corners out lengthen the legs a little; on an already taut raw
+    # path that can exceed the raw length, and then the corners are filleted where they are
+    curve = None
+    for base, moved in ((corners, pushed), (S, 0)):
+        cand, full, reduced, sharp = _fillet(cmc, np.ascontiguousarray(base), R, ARC_STEP_RAD, retries)
+        cand = _dedupe(cand)
+        if world.path_free(cand) and path_length(cand) <= info.length_in_m:
+            curve = cand
+            info.pushed = moved
+            info.fillets, info.fillets_reduced, info.sharp_corners = int(full), int(reduced), int(sharp)
+            break
+    if curve is None:
+        info.notes.append("no filleted curve passed the final check (free, not longer than the raw "
+                          "path); shortcut path returned")
+        info.fallback = "shortcut"
+        curve = S
+    info.length_out_m = path_length(curve)
+
+    turns = turning_angles(resample(curve, SAMPLE_SPACING_M))
+    info.max_turn_deg = float(turns.max()) if turns.size else 0.0
+    if info.max_turn_deg > max_turn_deg:
+        info.turn_limit_met = False
+        info.notes.append(f"turn limit {max_turn_deg:g} deg not met: max turn {info.max_turn_deg:.1f} deg "
+                          f"at {int((turns > max_turn_deg).sum())} of {turns.size} points "
+                          f"({sharp} sharp corners, {reduced} reduced arcs)")
+    if clearance_m > 0:
+        bad = int(polyline_first_collision(cmc, np.ascontiguousarray(curve)))
+        if bad != -1:
+            info.clearance_met = False
+            info.notes.append(f"clearance {clearance_m:g} m not met (first at segment {bad}: the raw "
+                              f"path passes closer there)")
+    return curve, S, info
+
+
+_warm = False
+
+
+def warmup() -> float:
+    """Compile the kernels once per process (so that JIT time is not counted as
+    post-processing time); returns the seconds it took."""
+    global _warm
+    if _warm:
+        return 0.0
+    import time
+
+    t0 = time.perf_counter()
+    from .world.model import Box, World
+
+    w = World((0, 0, 0), (100, 100, 100), [Box((40, 0, 0), (60, 100, 60))])
+    path = np.array([[5, 50, 5], [30, 50, 5], [30, 50, 80], [70, 50, 80], [70, 50, 5], [95, 50, 5]], float)
+    postprocess(w, path, shortcut_tries=20)
+    postprocess(w, path, clearance_m=1.0, shortcut_tries=20)
+    segment_free(w.model, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0)  # the Python-side call of the merge step
+    _warm = True
+    return time.perf_counter() - t0

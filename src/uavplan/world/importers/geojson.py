@@ -1,0 +1,175 @@
+"""GeoJSON building footprints -> prisms.
+
+Heights, per feature, first that applies (counted in the report):
+
+1. ``height`` (or ``building:height``): metres; "12.5", "12.5 m", "40 ft" and "12,5" are read;
+2. ``building:levels`` x ``storey_m`` (default 3.0 m per storey, a common residential figure);
+3. ``default_height_m`` (default 10 m).
+
+The base is ``min_height``, else ``building:min_level`` x ``storey_m``, else the ground.
+Coordinates are WGS84 lon/lat (RFC 7946) unless the file's legacy ``crs`` member, or the
+``crs`` option, names a projected CRS; they are reprojected with pyproj to the local frame
+of :mod:`uavplan.export.geo` (azimuthal equidistant, centred on the world's origin,
+20 m south-west of the data).  Invalid polygons are repaired with shapely's
+``make_valid`` (counted); features with no polygonal geometry are skipped (counted).
+A MultiPolygon gives one prism per polygon.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import InputError
+from . import _build as B
+from ._jsonfile import read_json
+
+STOREY_M = 3.0
+DEFAULT_HEIGHT_M = 10.0
+_NUM = re.compile(r"^\s*([-+]?\d+(?:[.,]\d+)?)\s*(m|meters?|metres?|ft|feet|')?\s*$", re.I)
+
+
+def parse_length(v) -> float | None:
+    """Metres from an OSM-style length tag; None when absent or unreadable."""
+    if v is None or isinstance(v, bool):
+        return None
+    if isinstance(v, (int, float)):
+        x = float(v)
+    else:
+        m = _NUM.match(str(v))
+        if not m:
+            return None
+        x = float(m.group(1).replace(",", "."))
+        if m.group(2) and m.group(2).lower() in ("ft", "feet", "'"):
+            x *= 0.3048
+    return x if math.isfinite(x) else None
+
+
+def height_of(props: dict, storey_m: float, default_m: float) -> tuple[float, float, str]:
+    """(zmin, zmax, source) of one feature, following the documented order."""
+    h = parse_length(props.get("height"))
+    if h is None:
+        h = parse_length(props.get("building:height"))
+    if h is not None and h > 0:
+        top, src = h, "height"
+    else:
+        lv = parse_length(props.get("building:levels"))
+        if lv is not None and lv > 0:
+            top, src = lv * storey_m, "building:levels"
+        else:
+            top, src = default_m, "default"
+    base = parse_length(props.get("min_height"))
+    if base is None:
+        ml = parse_length(props.get("building:min_level"))
+        base = ml * storey_m if ml is not None else 0.0
+    return max(base, 0.0), top, src
+
+
+def _legacy_crs(d) -> str | None:
+    c = d.get("crs")
+    if isinstance(c, dict) and isinstance(c.get("properties"), dict):
+        name = c["properties"].get("name")
+        if isinstance(name, str) and name:
+            if name.upper().endswith("CRS84"):
+                return "OGC:CRS84"
+            return name
+    return None
+
+
+def _features(d, where: str) -> list:
+    if not isinstance(d, dict) or "type" not in d:
+        raise InputError(f"{where}: not a GeoJSON object (no 'type')")
+    t = d["type"]
+    if t == "FeatureCollection":
+        feats = d.get("features")
+        if not isinstance(feats, list):
+            raise InputError(f"{where}: 'features' must be a list")
+        return feats
+    if t == "Feature":
+        return [d]
+    if t in ("Polygon", "MultiPolygon", "GeometryCollection"):
+        return [{"type": "Feature", "properties": {}, "geometry": d}]
+    raise InputError(f"{where}: GeoJSON type {t!r} holds no building footprints")
+
+
+def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, default_height_m: float,
+                        pad: float, headroom: float, meta: dict, building_only: bool = False):
+    """Shared by the GeoJSON and OSM importers: features (GeoJSON dicts or (props, shapely
+    geometry) pairs) in ``crs`` -> (World, report)."""
+    B.need_shapely()
+    from shapely.geometry import shape
+
+    if not (storey_m > 0 and default_height_m > 0):
+        raise InputError("storey height and default height must be positive")
+    report = B.ImportReport(fmt, where)
+    found = []
+    for i, f in enumerate(feats):
+        if isinstance(f, tuple):
+            props, geom = f
+        else:
+            if not isinstance(f, dict) or f.get("type") != "Feature":
+                raise InputError(f"{where}: feature {i} is not a GeoJSON Feature")
+            props = f.get("properties") or {}
+            if not isinstance(props, dict):
+                raise InputError(f"{where}: feature {i}: 'properties' must be an object")
+            g = f.get("geometry")
+            if g is None:
+                report.read += 1
+                report.skipped["no geometry"] += 1
+                continue
+            try:
+                geom = shape(g)
+            except Exception as e:  # shapely raises several types for bad coordinates
+                raise InputError(f"{where}: feature {i}: malformed geometry ({e})") from None
+        if building_only and props.get("building") in (None, "no"):
+            continue
+        report.read += 1
+        if geom is None or geom.is_empty or geom.geom_type not in ("Polygon", "MultiPolygon", "GeometryCollection"):
+            report.skipped["not a polygon"] += 1
+            continue
+        geom, fixed = B.repair(geom)
+        if not B.polygonal_parts(geom):
+            report.skipped["zero-area polygon"] += 1
+            continue
+        zmin, zmax, src = height_of(props, storey_m, default_height_m)
+        if zmax <= zmin:
+            report.skipped["base at or above top"] += 1
+            continue
+        found.append((geom, zmin, zmax, src, fixed))
+    if not found:
+        raise InputError(f"{where}: no building footprints found (read {report.read}, "
+                         f"skipped {dict(report.skipped)})")
+    hcrs = B.horizontal_crs(crs, where)
+    report.crs = crs
+    bmin = np.min([f[0].bounds[:2] for f in found], axis=0)
+    bmax = np.max([f[0].bounds[2:] for f in found], axis=0)
+    if hcrs.is_geographic and (np.any(np.abs(bmin) > [180, 90]) or np.any(np.abs(bmax) > [180, 90])):
+        raise InputError(f"{where}: coordinates are not longitude/latitude (CRS {crs}); "
+                         f"name the projected CRS with --crs EPSG:NNNN")
+    mapper = B.FrameMapper(hcrs, bmin, bmax, pad)
+    prisms = []
+    for geom, zmin, zmax, src, fixed in found:
+        local, fixed2 = B.repair(B.map_geometry(geom, mapper))
+        made = [pr for part in B.polygonal_parts(local) for pr in B.prisms_from_polygon(part, zmin, zmax)]
+        if not made:
+            report.skipped["empty after repair"] += 1
+            continue
+        report.kept += 1
+        report.repaired += int(fixed or fixed2)
+        report.heights[src] += 1
+        prisms.extend(made)
+    meta = dict(meta, storey_m=storey_m, default_height_m=default_height_m, source_crs=crs)
+    return B.assemble_world(prisms, report, mapper.origin(0.0), meta, pad, headroom), report
+
+
+def read(path, crs: str | None = None, storey_m: float = STOREY_M, default_height_m: float = DEFAULT_HEIGHT_M,
+         pad: float = B.DEFAULT_PAD_M, headroom: float = B.DEFAULT_HEADROOM_M):
+    where = str(path)
+    d = read_json(path)
+    feats = _features(d, where)
+    crs = crs or _legacy_crs(d) or "OGC:CRS84"
+    meta = {"source": Path(where).name, "importer": "geojson"}
+    return build_from_features(feats, where, "geojson", crs, storey_m, default_height_m, pad, headroom, meta)
