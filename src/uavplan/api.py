@@ -120,7 +120,8 @@ def resolve_options(method: str, options: dict) -> tuple[Any, dict]:
         default = spec.smooth_default if name == "smooth" else p.default
         if name == "postprocess":
             default = not spec.paper  # paper-faithful planners stay faithful by default
-        params[name] = p.check(options[name], method) if name in options else default
+        given = name in options and not (options[name] is None and p.default is None)
+        params[name] = p.check(options[name], method) if given else default
     if spec.validate is not None:
         spec.validate(params)
     return spec, params
