@@ -3,13 +3,16 @@ instances, an autopilot and a ground station, talking MAVLink over 127.0.0.1 UDP
 lat/lon round trip."""
 
 import copy
+import os
 import json
 import socket
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import uavplan
+import uavplan.airspace
 from cli_util import assert_one_line_error, run_cli
 from uavplan.export import export_result
 from uavplan.export.validate import plan_errors
@@ -18,6 +21,7 @@ pytest.importorskip("pyproj", reason="geo-referencing needs pyproj (extra [geo])
 from uavplan.export.geo import LocalFrame  # noqa: E402
 
 ORIGIN = {"lat": 52.0116, "lon": 4.3571, "alt_m": -0.5}
+ROOT_SRC = Path(__file__).resolve().parents[1] / "src"
 
 
 @pytest.fixture(scope="module")
@@ -161,3 +165,35 @@ def test_export_refuses_failed_and_malformed_results(tmp_path):
     bad.write_text('{"format": "uavplan.result/1", "success": true, "path": [[0, 0]]}')
     assert_one_line_error(run_cli("export", bad, "--format", "csv", "--out", tmp_path / "m.csv"), "'path'")
     assert not any(p.suffix in (".plan", ".wpl", ".csv") for p in tmp_path.iterdir())
+
+
+def test_end_to_end_import_plan_export_on_delft(shared_data, tmp_path):
+    import subprocess
+    import sys
+
+    world = tmp_path / "delft.json"
+    proc = run_cli("import", "cityjson", shared_data / "cityjson" / "delft.json", "--out", world)
+    assert proc.returncode == 0, proc.stderr
+    res = tmp_path / "r.json"
+    proc = run_cli("plan", "--world", world, "--planner", "rrt", "--clearance", "2", "--ceiling", "35", "--out", res)
+    assert proc.returncode == 0, proc.stderr
+    plan = tmp_path / "m.plan"
+    proc = run_cli("export", res, "--format", "plan", "--out", plan)
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(plan.read_text())
+    assert plan_errors(d) == []
+    val = subprocess.run([sys.executable, "-m", "uavplan.export.validate", str(plan)], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT_SRC)}, timeout=120)
+    assert val.returncode == 0 and val.stdout.strip().endswith("ok"), val.stdout + val.stderr
+    w = uavplan.load_world(world)
+    frame = LocalFrame.from_origin(w.origin)
+    items = d["mission"]["items"]
+    local = frame.from_geo([[it["params"][4], it["params"][5], w.origin["alt_m"] + it["params"][6]] for it in items])
+    grown, _ = uavplan.airspace.apply_airspace(w, {"ceiling_m": 35, "clearance_m": 2})
+    assert grown.path_free(local)  # every leg of the flown mission keeps the clearance
+    assert local[:, 2].max() <= 35 + 1e-6
+    d["mission"]["items"][0]["command"] = 16
+    plan.write_text(json.dumps(d))
+    val = subprocess.run([sys.executable, "-m", "uavplan.export.validate", str(plan)], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT_SRC)}, timeout=120)
+    assert val.returncode == 2 and "take-off" in val.stdout

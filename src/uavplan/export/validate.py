@@ -124,3 +124,28 @@ def check_plan(d, where: str = "plan") -> None:
     errs = plan_errors(d)
     if errs:
         raise InputError(f"{where}: invalid QGroundControl plan: " + "; ".join(errs))
+
+
+def main(argv=None) -> int:
+    """``python -m uavplan.export.validate FILE.plan ...``: exit 0 when every file is valid."""
+    import json
+    import sys
+
+    files = sys.argv[1:] if argv is None else argv
+    if not files:
+        print("usage: python -m uavplan.export.validate FILE.plan [...]", file=sys.stderr)
+        return 2
+    bad = 0
+    for f in files:
+        try:
+            with open(f, encoding="utf-8") as fh:
+                errs = plan_errors(json.load(fh))
+        except (OSError, ValueError) as e:
+            errs = [f"cannot read: {e}"]
+        print(f"{f}: " + ("ok" if not errs else "; ".join(errs)))
+        bad += bool(errs)
+    return 2 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

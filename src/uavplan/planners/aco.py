@@ -26,11 +26,11 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from ..world.voxelize import DEFAULT_BUDGET_BYTES
+from ..world.voxelize import DEFAULT_BUDGET_BYTES, check_budget
 from . import register
 from ._grid import MOVE_COST, MOVES, SUB_MOVES, allowed_moves, cell_path_to_world, endpoint_cell, grid_for
 from .astar import octile
-from .base import Param, PlannerSpec, SearchOutput
+from .base import Param, PlannerSpec, Problem, SearchOutput
 
 BYTES_PER_CELL = 8 + 4  # pheromone (float64), visit stamp (int32)
 ACO_DEFAULT_RES = 5.0
@@ -158,6 +158,8 @@ def run_colony(grid, s_ijk, t_ijk, params, seed, budget_bytes=DEFAULT_BUDGET_BYT
     if not grid.free(s_ijk) or not grid.free(t_ijk):
         raise InputError("aco: start or goal cell is blocked")
     max_steps = params["max_steps"] or 4 * sum(grid.shape)
+    # the walks of one iteration are kept until its deposits: n_ants x max_steps cells
+    check_budget(params["n_ants"] * (max_steps + 1), 8, budget_bytes, "aco: ant paths (n_ants x max_steps)")
     h0 = float(octile(*(np.asarray(t_ijk) - np.asarray(s_ijk))))
     # pheromone scale: an ant that arrives deposits at most q / h0 per cell; the floor is
     # a fraction of that, so a trail that a few ants used soon outweighs a fresh cell
@@ -232,9 +234,9 @@ def warmup():
 
     w = random_city(0, size=(40, 40, 40), start=(5, 5, 1), goal=(35, 35, 20))
     d = {p.name: p.default for p in PARAMS} | {"n_ants": 2, "n_iterations": 2}
-    solve(type("P", (), {"world": w, "start": w.start, "goal": w.goal})(), d, 0)
+    solve(Problem(w, w.start, w.goal), d, 0)
     d["alpha"] = 2.0
-    solve(type("P", (), {"world": w, "start": w.start, "goal": w.goal})(), d, 0)
+    solve(Problem(w, w.start, w.goal), d, 0)
 
 
 register(PlannerSpec("aco", solve, PARAMS, "Ant Colony Optimization on a 26-connected 3D grid (paper baseline)",

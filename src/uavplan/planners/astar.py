@@ -4,8 +4,8 @@ Moves cost 1, sqrt 2, sqrt 3 cells (times the resolution); by default a move is 
 only when every cell of its bounding cube is free (no corner cutting, the Moving AI
 rule).  The octile heuristic is the exact obstacle-free cost, hence consistent: a cell is
 expanded at most once and the first time the goal is popped its cost is optimal.
-Ties on f are broken towards the smaller h (the deeper node), then by insertion order
-(the binary heap is deterministic), so a run is reproducible bit for bit.
+Ties on f are broken towards the smaller h (the deeper node), then by the order of the
+binary heap, which is deterministic: a run is reproducible bit for bit.
 
 numba cannot read the clock, so the kernel runs in chunks of expansions and returns;
 the Python loop checks the time limit between chunks.  See ``docs/astar.md``.
@@ -23,7 +23,7 @@ from ..world.collision import segment_free
 from ..world.voxelize import DEFAULT_BUDGET_BYTES
 from . import register
 from ._grid import MOVE_COST, MOVES, SUB_MOVES, allowed_moves, cell_path_to_world, endpoint_cell, grid_for
-from .base import Param, PlannerSpec, SearchOutput
+from .base import Param, PlannerSpec, Problem, SearchOutput
 
 SQ2 = math.sqrt(2.0)
 SQ3 = math.sqrt(3.0)
@@ -309,7 +309,7 @@ def warmup():
     from ..world.city import random_city
 
     w = random_city(0, size=(40, 40, 40), start=(5, 5, 1), goal=(35, 35, 20))
-    solve(type("P", (), {"world": w, "start": w.start, "goal": w.goal})(),
+    solve(Problem(w, w.start, w.goal),
           {p.name: p.default for p in PARAMS} | {"allow_corner_cutting": True}, 0)
 
 
