@@ -156,6 +156,11 @@ def plot(rows, path: Path, names):
                 ys.append(1e3 * np.median(v))
         if xs:
             a.plot(xs, ys, "o-", label=n)
+        if n == "astar":  # its grid is coarsened to fit memory: say so at each point
+            for x, y, size in zip(xs, ys, SIZES):
+                res = {str(r.get("resolution")) for r in rows if r["planner"] == n and r["world"] == f"city{size}"}
+                a.annotate("grid " + "/".join(sorted("2 m" if v == "default" else f"{float(v):g} m" for v in res)),
+                           (x, y), textcoords="offset points", xytext=(4, -12), fontsize=7)
         ok = [r for r in rows if r["planner"] == n and r["success"]]
         city = [r for r in ok if r["world"].startswith("city")]
         bc1 = [r for r in ok if r["world"] == "BC1"]

@@ -67,3 +67,19 @@ def test_unreachable_goal_fails_with_a_reason():
 def test_bad_parameters(opt):
     with pytest.raises(InputError):
         uavplan.plan(uavplan.paper_city(0), method="aco", **opt)
+
+
+def test_reused_workspaces_leave_no_trace():
+    """Scratch arrays are pooled per process: a search after another one (other world,
+    same grid size) must give exactly what it gives on fresh arrays."""
+    from uavplan.planners import _grid
+
+    a, b = uavplan.paper_city(1), uavplan.paper_city(4)
+    _grid._POOL.clear()
+    fresh = {m: uavplan.plan(b, method=m, seed=3, smooth=False) for m in ("astar", "aco")}
+    _grid._POOL.clear()
+    for m in ("astar", "aco"):
+        uavplan.plan(a, method=m, seed=3, smooth=False)
+        again = uavplan.plan(uavplan.paper_city(4), method=m, seed=3, smooth=False)
+        assert np.array_equal(again.path, fresh[m].path), m
+        assert again.metrics["searched"] == fresh[m].metrics["searched"], m

@@ -159,7 +159,8 @@ def run_colony(grid, s_ijk, t_ijk, params, seed, budget_bytes=DEFAULT_BUDGET_BYT
         raise InputError("aco: start or goal cell is blocked")
     max_steps = params["max_steps"] or 4 * sum(grid.shape)
     # the walks of one iteration are kept until its deposits: n_ants x max_steps cells
-    check_budget(params["n_ants"] * (max_steps + 1), 8, budget_bytes, "aco: ant paths (n_ants x max_steps)")
+    check_budget(params["n_ants"] * (max_steps + 1), 8, budget_bytes, "aco: ant paths (n_ants x max_steps)",
+                 "use fewer ants or a smaller max_steps")
     h0 = float(octile(*(np.asarray(t_ijk) - np.asarray(s_ijk))))
     # pheromone scale: an ant that arrives deposits at most q / h0 per cell; the floor is
     # a fraction of that, so a trail that a few ants used soon outweighs a fresh cell

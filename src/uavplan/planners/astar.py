@@ -5,7 +5,7 @@ only when every cell of its bounding cube is free (no corner cutting, the Moving
 rule).  The octile heuristic is the exact obstacle-free cost, hence consistent: a cell is
 expanded at most once and the first time the goal is popped its cost is optimal.
 Ties on f are broken towards the smaller h (the deeper node), then by the order of the
-binary heap, which is deterministic: a run is reproducible bit for bit.
+4-ary heap, which is deterministic: a run is reproducible bit for bit.
 
 numba cannot read the clock, so the kernel runs in chunks of expansions and returns;
 the Python loop checks the time limit between chunks.  See ``docs/astar.md``.
@@ -74,10 +74,11 @@ def heap_key(f, h):
 
 @njit(cache=True, inline="always")
 def _push(hp, n, key, c):
-    """Sift a new (key, cell) entry up a heap stored as pairs hp[2i], hp[2i+1]."""
+    """Sift a new (key, cell) entry up a 4-ary heap stored as pairs hp[2i], hp[2i+1]
+    (4 children per node: half the depth of a binary heap, fewer cache misses)."""
     i = n
     while i > 0:
-        p = (i - 1) >> 1
+        p = (i - 1) >> 2
         if hp[2 * p] <= key:
             break
         hp[2 * i] = hp[2 * p]
@@ -96,15 +97,19 @@ def _pop(hp, n):
     c = hp[2 * n + 1]
     i = 0
     while True:
-        l = 2 * i + 1
-        if l >= n:
+        first = 4 * i + 1
+        if first >= n:
             break
-        m = l
-        if l + 1 < n and hp[2 * l + 2] < hp[2 * l]:
-            m = l + 1
-        if hp[2 * m] >= key:
+        m = first
+        mk = hp[2 * first]
+        last = min(first + 4, n)
+        for j in range(first + 1, last):
+            if hp[2 * j] < mk:
+                m = j
+                mk = hp[2 * j]
+        if mk >= key:
             break
-        hp[2 * i] = hp[2 * m]
+        hp[2 * i] = mk
         hp[2 * i + 1] = hp[2 * m + 1]
         i = m
     if n > 0:

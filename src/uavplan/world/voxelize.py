@@ -41,13 +41,14 @@ def _check_res(res) -> float:
     return r
 
 
-def check_budget(cells: int, bytes_per_cell: float, budget_bytes: float, what: str) -> None:
+def check_budget(cells: int, bytes_per_cell: float, budget_bytes: float, what: str,
+                 hint: str = "use a coarser resolution") -> None:
     """Refuse (PlanningLimitError) a grid of ``cells`` that would exceed the budget."""
     need = cells * bytes_per_cell
     if need > budget_bytes:
         raise PlanningLimitError(
             f"{what}: {cells:,} cells need {need / 2**20:,.0f} MiB, over the budget of "
-            f"{budget_bytes / 2**20:,.0f} MiB; use a coarser resolution")
+            f"{budget_bytes / 2**20:,.0f} MiB; {hint}")
 
 
 def _index_range(a: float, b: float, org: float, res: float, n: int):
