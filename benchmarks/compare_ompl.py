@@ -113,6 +113,7 @@ class OmplSetup:
         t0 = time.perf_counter()
         status = self.ss.solve(budget_s)
         t1 = time.perf_counter()
+        search_counts = dict(self.counts)
         exact = bool(status) and bool(self.ss.haveExactSolutionPath())
         path = np.zeros((0, 3))
         t2 = t1
@@ -121,8 +122,10 @@ class OmplSetup:
             t2 = time.perf_counter()
             p = self.ss.getSolutionPath()
             path = np.array([[p.getState(i)[a] for a in range(3)] for i in range(p.getStateCount())])
+        # checks made by the search, and by the simplification after it
         return {"path": path, "search_s": t1 - t0, "post_s": t2 - t1, "exact": exact,
-                "status": str(status), **self.counts}
+                "status": str(status), **search_counts,
+                **{f"simplify_{k}": self.counts[k] - search_counts[k] for k in self.counts}}
 
 
 def finish_ompl_path(world, path, goal) -> np.ndarray:
@@ -162,7 +165,8 @@ def run_ompl(setup: OmplSetup, world, planner: str, budget: float, repeat: int) 
     m = {"success": bool(ok), "time_s": float(np.median([o["search_s"] for o in outs])),
          "smoothing_time_s": float(np.median([o["post_s"] for o in outs])),
          "total_time_s": float(np.median([o["search_s"] + o["post_s"] for o in outs])),
-         "motions_checked": out["motions"], "states_checked": out["states"]}
+         "motions_checked": out["motions"], "states_checked": out["states"],
+         "simplify_motions_checked": out["simplify_motions"], "simplify_states_checked": out["simplify_states"]}
     if ok:
         t = time.perf_counter()
         smoothed, _ = bspline_smooth(world, path)

@@ -13,12 +13,11 @@ path.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from .._io import atomic_output
 from ..errors import InputError
 
 FORMATS = {".gif": "pillow", ".mp4": "ffmpeg"}
@@ -146,22 +145,10 @@ def animate_result(world, result: dict, out, frames: int = 48, fps: int = 12, ro
     else:
         writer = animation.FFMpegWriter(fps=int(fps), extra_args=["-pix_fmt", "yuv420p"])
     out = Path(out)
-    parent = out.parent if str(out.parent) else Path(".")
-    # the writers pick the container from the name, so the temporary file keeps the suffix
-    fd, tmp = tempfile.mkstemp(prefix="." + out.name + ".", suffix=out.suffix, dir=parent)
-    os.close(fd)
     try:
-        anim.save(tmp, writer=writer, dpi=dpi)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; an output is not
-        os.replace(tmp, out)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+        # the writers pick the container from the name, so the temporary file keeps the suffix
+        with atomic_output(out, suffix=out.suffix) as tmp:
+            anim.save(tmp, writer=writer, dpi=dpi)
     finally:
         plt.close(fig)
     return len(shown_path)
