@@ -272,7 +272,7 @@ def write_markdown(path: Path, S: dict, names: list[str], args, info: dict) -> s
         "identical repeats per city (OMPL: the median of its repeats, each a fresh solve).",
         "- Cells are median [first quartile, third quartile] over the successful cities. Ratios are "
         "per city against OMPL RRTConnect + simplifySolution() on the same city, then the median [IQR].",
-        "- uavplan total = search + B-spline smoothing (`total_time_s`); OMPL total = solve() + "
+        "- uavplan total = search + smoothing or post-processing (`total_time_s`); OMPL total = solve() + "
         "simplifySolution(). OMPL's smoothed figures come from uavplan's B-spline smoother applied "
         "to OMPL's simplified path (its time is not added to OMPL's total).",
         "- *Delivered length* is the path a user flies: uavplan's smoothed curve (B-spline, or the "
