@@ -121,17 +121,32 @@ def _forward_pass(cm, P):
     return keep
 
 
+#: how far ahead (along the path, m) the line-of-sight pass looks.  Without a window it
+#: tests O(n^2) chords, most of them long ones across the whole city: 2.2 of 5 ms of the
+#: post-processing on a 6,000-building city, for no gain there (after the forward and
+#: random passes a visible vertex is practically never that far ahead); on the paper's
+#: 500 m city the window covers the whole path, so nothing changes.
+LOS_WINDOW_M = 600.0
+
+
 @njit(cache=True)
 def _los_pass(cm, P):
     """Greedy line of sight: from each kept vertex jump to the farthest visible vertex
-    (the next one, a raw segment, when none farther is visible).  O(n^2) checks worst
-    case, so it runs last, on the already short path."""
+    within ``LOS_WINDOW_M`` of path length (the next one, a raw segment, when none
+    farther is visible).  It runs last, on the already short path."""
     n = P.shape[0]
+    cum = np.zeros(n)
+    for k in range(1, n):
+        cum[k] = cum[k - 1] + np.sqrt((P[k, 0] - P[k - 1, 0]) ** 2 + (P[k, 1] - P[k - 1, 1]) ** 2
+                                      + (P[k, 2] - P[k - 1, 2]) ** 2)
     keep = np.zeros(n, np.bool_)
     keep[0] = True
     i = 0
+    jmax = 0
     while i < n - 1:
-        j = n - 1
+        while jmax + 1 < n and cum[jmax + 1] - cum[i] <= LOS_WINDOW_M:
+            jmax += 1
+        j = max(jmax, i + 1)
         while j > i + 1 and not _seg_free(cm, P[i], P[j]):
             j -= 1
         keep[j] = True
