@@ -13,7 +13,8 @@ from uavplan.errors import InputError
 from uavplan.world.model import Box, Prism, World
 
 shapely = pytest.importorskip("shapely", reason="the prism clearance check uses shapely (extra [geo])")
-from shapely.geometry import LineString, Point, Polygon  # noqa: E402
+from shapely.geometry import Polygon  # noqa: E402
+from shapely_check import xy_piece_in_slab  # noqa: E402 - needs shapely
 
 FAST = {"aco": {"n_ants": 10, "n_iterations": 10, "resolution": 2.0}, "astar": {"resolution": 2.0},
         "rrt_star": {"max_iterations": 3000}, "informed_rrt_star": {"max_iterations": 3000}}
@@ -45,19 +46,8 @@ def _prism_clearance_ok(path, prism, c):
     poly = Polygon(prism.footprint)
     z0, z1 = prism.zmin - c, prism.zmax + c
     for p, q in zip(path[:-1], path[1:]):
-        dz = q[2] - p[2]
-        if dz == 0:
-            if not (z0 < p[2] < z1):
-                continue
-            t0, t1 = 0.0, 1.0
-        else:
-            ta, tb = sorted(((z0 - p[2]) / dz, (z1 - p[2]) / dz))
-            t0, t1 = max(0.0, ta), min(1.0, tb)
-            if t0 >= t1:
-                continue
-        a, b = p[:2] + t0 * (q[:2] - p[:2]), p[:2] + t1 * (q[:2] - p[:2])
-        g = LineString([a, b]) if np.any(a != b) else Point(a)
-        if g.distance(poly) < c - 1e-9:
+        g = xy_piece_in_slab(p, q, z0, z1)
+        if g is not None and g.distance(poly) < c - 1e-9:
             return False
     return True
 

@@ -14,7 +14,8 @@ from uavplan.world.importers import import_world
 
 shapely = pytest.importorskip("shapely", reason="the importers need shapely (extra [geo])")
 pyproj = pytest.importorskip("pyproj", reason="the importers need pyproj (extra [geo])")
-from shapely.geometry import LineString, Polygon  # noqa: E402
+from shapely.geometry import Polygon  # noqa: E402
+from shapely_check import xy_piece_in_slab  # noqa: E402 - needs shapely
 
 from uavplan.export.geo import LocalFrame  # noqa: E402
 
@@ -160,19 +161,8 @@ def violations(path_src, buildings):
         near = np.nonzero((bb[:, 0] <= hi[0]) & (bb[:, 2] >= lo[0]) & (bb[:, 1] <= hi[1]) & (bb[:, 3] >= lo[1]))[0]
         for k in near:
             fp, z0, z1 = shrunk[k]
-            dz = q[2] - p[2]
-            if dz == 0:
-                if not (z0 < p[2] < z1):
-                    continue
-                t0, t1 = 0.0, 1.0
-            else:
-                ta, tb = sorted(((z0 - p[2]) / dz, (z1 - p[2]) / dz))
-                t0, t1 = max(0.0, ta), min(1.0, tb)
-                if t0 >= t1:
-                    continue
-            a, b = p[:2] + t0 * (q[:2] - p[:2]), p[:2] + t1 * (q[:2] - p[:2])
-            seg = LineString([a, b]) if np.any(a != b) else shapely.Point(a)
-            if seg.intersects(fp):
+            seg = xy_piece_in_slab(p, q, z0, z1)
+            if seg is not None and seg.intersects(fp):
                 bad.append((i, k))
     return bad
 
