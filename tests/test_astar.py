@@ -176,3 +176,26 @@ def test_endpoint_off_centre_in_a_blocked_cell_uses_a_neighbour():
     assert r.success and np.array_equal(r.path[0], w.start)
     assert r.path[1][0] == 3.0  # centre of the first free column of cells
     assert not path_enters_obstacle(w, r.path)
+
+
+def test_record_cells_returns_the_expanded_cells_for_viewers(tmp_path):
+    import json
+
+    from cli_util import run_cli
+
+    w = uavplan.paper_city(4)
+    plain = uavplan.plan(w, method="astar")
+    rec = uavplan.plan(w, method="astar", record_cells=True)
+    assert plain.tree is None and np.array_equal(plain.path, rec.path)
+    cells = rec.tree["cells"]
+    assert 0 < len(cells) <= min(rec.metrics["searched"], 20_000)
+    assert w.points_free(cells).all()  # expanded cells are free cells (their centres)
+    # the start cell is expanded first; with fewer expansions than the cap all are kept
+    small = uavplan.World((0, 0, 0), (40, 40, 20))
+    r = uavplan.plan(small, (1, 1, 1), (39, 39, 1), method="astar", record_cells=True)
+    assert len(r.tree["cells"]) == r.metrics["searched"]
+    # `uavplan plan --tree` asks for them, so they reach the result file (and the viewer)
+    out = tmp_path / "a.json"
+    p = run_cli("plan", "--planner", "astar", "--tree", "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert len(json.loads(out.read_text())["tree"]["cells"]) > 0

@@ -230,13 +230,33 @@ class _Workspace:
         self.hp = np.concatenate([self.hp, np.empty_like(self.hp)])
 
 
+#: most expanded cells kept for viewers (a seeded random sample of them beyond that)
+MAX_RECORDED_CELLS = 20_000
+
+
+def expanded_cells(grid, ws, limit: int = MAX_RECORDED_CELLS) -> np.ndarray:
+    """Centres (K, 3) of the cells the last search in ``ws`` expanded (closed in its
+    generation), a seeded random sample of ``limit`` when there are more."""
+    st = ws.rec[1::2]
+    lo = ws.gen * GEN_STEP + CLOSED
+    lin = np.nonzero((st >= lo) & (st < ws.gen * GEN_STEP + GEN_STEP))[0]
+    if len(lin) > limit:
+        lin = np.sort(np.random.default_rng(0).choice(lin, limit, replace=False))
+    return grid.centres(grid.unflat(lin))
+
+
 def search_cells(grid, start_ijk, goal_ijk, allow_cut=False, max_expansions=20_000_000, time_limit_s=60.0,
-                 cm=None, budget_bytes=DEFAULT_BUDGET_BYTES):
+                 cm=None, budget_bytes=DEFAULT_BUDGET_BYTES, expanded_out=None):
     """A* between two cells of ``grid``.  Returns (reason or None, cells (K, 3) or None,
-    cost in cells (nan when none), expanded, open-list peak)."""
+    cost in cells (nan when none), expanded, open-list peak).  With a list as
+    ``expanded_out``, the centres of the expanded cells (sampled, see ``expanded_cells``)
+    are appended to it."""
     ws = grid.workspace(BYTES_PER_CELL, budget_bytes, _Workspace)
     try:
-        return _search(grid, ws, start_ijk, goal_ijk, allow_cut, max_expansions, time_limit_s, cm)
+        out = _search(grid, ws, start_ijk, goal_ijk, allow_cut, max_expansions, time_limit_s, cm)
+        if expanded_out is not None:
+            expanded_out.append(expanded_cells(grid, ws))
+        return out
     finally:
         grid.release(ws)
 
@@ -288,6 +308,9 @@ PARAMS = [
           low_open=True),
     Param("memory_budget_mb", DEFAULT_BUDGET_BYTES / 2**20, float, 1.0, None,
           doc="refuse grids and search arrays larger than this (MiB), before allocating"),
+    Param("record_cells", False, bool,
+          doc="return the expanded cells (sampled to 20,000) as tree['cells'] for viewers; "
+              "off by default because collecting them scans the grid inside the timed search"),
 ]
 
 
@@ -299,15 +322,17 @@ def solve(problem, params, seed) -> SearchOutput:
              "grid_cached": cached}
     s = endpoint_cell(world, grid, problem.start, "start")
     t = endpoint_cell(world, grid, problem.goal, "goal")
+    recorded = [] if params["record_cells"] else None
     why, cells, cost, expanded, peak = search_cells(
         grid, s, t, params["allow_corner_cutting"], params["max_expansions"], params["time_limit_s"],
-        world.model, budget)
+        world.model, budget, expanded_out=recorded)
     extra["open_list_peak"] = peak
+    tree = {"cells": recorded[0]} if recorded else None
     if cells is None:
-        return SearchOutput(False, why, np.zeros((0, 3)), expanded, extra=extra)
+        return SearchOutput(False, why, np.zeros((0, 3)), expanded, tree=tree, extra=extra)
     extra["grid_cost_m"] = cost * grid.res
     path = cell_path_to_world(grid, cells, problem.start, problem.goal)
-    return SearchOutput(True, "reached goal", path, expanded, extra=extra)
+    return SearchOutput(True, "reached goal", path, expanded, tree=tree, extra=extra)
 
 
 def warmup():

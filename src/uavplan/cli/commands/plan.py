@@ -50,6 +50,11 @@ def run(args) -> int:
     start = point3(args.start, "--start") if args.start else None
     goal = point3(args.goal, "--goal") if args.goal else None
     opts = options(args.option)
+    if args.tree:
+        from ... import planners
+
+        if any(p.name == "record_cells" for p in planners.get(args.planner).params):
+            opts.setdefault("record_cells", True)  # grid planners collect their cells on request
     for key, val in (("ceiling_m", args.ceiling), ("clearance_m", args.clearance), ("no_fly", args.no_fly)):
         if val is not None:
             opts[key] = val
