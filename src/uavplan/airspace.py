@@ -34,7 +34,7 @@ import numpy as np
 
 from .errors import InputError
 from .planners.base import Param
-from .world.model import Box, Prism, obstacle_from_dict
+from .world.model import Box, Prism, obstacle_from_dict, obstacles_from_list
 
 AIRSPACE_PARAMS = [
     Param("ceiling_m", None, float, 0.0, None, low_open=True,
@@ -61,15 +61,7 @@ def load_no_fly(path, world=None) -> list:
             raise InputError(f"{where}: a no-fly file needs a 'zones' (or 'obstacles') list")
     else:
         zones = d
-    if not isinstance(zones, list):
-        raise InputError(f"{where}: the no-fly zones must be a list of obstacles")
-    out = []
-    for i, z in enumerate(zones):
-        try:
-            out.append(obstacle_from_dict(z))
-        except InputError as e:
-            raise InputError(f"{where}: zone {i}: {e}") from None
-    return out
+    return obstacles_from_list(zones, where, "the no-fly zones", "zone")
 
 
 def geojson_zones(d: dict, world, where: str) -> list:

@@ -444,15 +444,7 @@ class World:
         b = d.get("bounds")
         if not isinstance(b, dict) or "min" not in b or "max" not in b:
             raise InputError(f"{where}: 'bounds' must be an object with 'min' and 'max'")
-        obs_in = d.get("obstacles", [])
-        if not isinstance(obs_in, list):
-            raise InputError(f"{where}: 'obstacles' must be a list")
-        obstacles = []
-        for i, o in enumerate(obs_in):
-            try:
-                obstacles.append(obstacle_from_dict(o))
-            except InputError as e:
-                raise InputError(f"{where}: obstacle {i}: {e}") from None
+        obstacles = obstacles_from_list(d.get("obstacles", []), where, "'obstacles'", "obstacle")
         origin = d.get("origin")
         if origin is not None:
             if not isinstance(origin, dict) or not {"lat", "lon"} <= set(origin):
@@ -469,6 +461,19 @@ class World:
                        origin=origin, meta=d.get("meta") if isinstance(d.get("meta"), dict) else None)
         except InputError as e:
             raise InputError(f"{where}: {e}") from None
+
+
+def obstacles_from_list(items, where: str, what: str, item: str) -> list:
+    """Parse a JSON list of obstacle objects; errors name ``where`` and the item's index."""
+    if not isinstance(items, list):
+        raise InputError(f"{where}: {what} must be a list of obstacles")
+    out = []
+    for i, o in enumerate(items):
+        try:
+            out.append(obstacle_from_dict(o))
+        except InputError as e:
+            raise InputError(f"{where}: {item} {i}: {e}") from None
+    return out
 
 
 def obstacle_from_dict(o) -> Box | Prism:
