@@ -24,3 +24,16 @@ def assert_one_line_error(proc, *needles):
     assert "Traceback" not in proc.stderr
     for n in needles:
         assert n in lines[0], (n, lines[0])
+
+
+def expect_error(capsys, args, *needles):
+    """Run the CLI in this process (faster than a subprocess for error paths): exit code 2
+    and one line ``uavplan: error: ...`` on stderr that names every needle."""
+    from uavplan.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("uavplan: error: "), (code, err)
+    for n in needles:
+        assert n in err[0], (n, err[0])

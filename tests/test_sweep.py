@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from cli_util import assert_one_line_error, run_cli
+from cli_util import assert_one_line_error, expect_error, run_cli
 from oracle import path_enters_obstacle
 
 import uavplan
@@ -22,17 +22,6 @@ from uavplan.planners.base import PlannerSpec
 CALLS = []  # solve() calls of the test planners made in this process
 
 
-def expect_error(capsys, args, *needles):
-    """Run the CLI in this process (faster than a subprocess for error paths): exit code 2
-    and one line ``uavplan: error: ...`` on stderr that names every needle."""
-    from uavplan.cli import main
-
-    capsys.readouterr()
-    code = main([str(a) for a in args])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and err[0].startswith("uavplan: error: "), (code, err)
-    for n in needles:
-        assert n in err[0], (n, err[0])
 
 
 def _rrt_solve(problem, params, seed):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cli_util import run_cli
+from cli_util import expect_error, run_cli
 
 from uavplan.experiments import tables
 from uavplan.experiments.ompl_log import OMPL_STATUS, RUN_PROPERTIES, ompl_log_text, parse_ompl_log
@@ -29,17 +29,6 @@ B,g,paper_city,2,2,error,{},,,,,,false,,,,,
 """
 
 
-def expect_error(capsys, args, *needles):
-    """Run the CLI in this process (faster than a subprocess for error paths): exit code 2
-    and one line ``uavplan: error: ...`` on stderr that names every needle."""
-    from uavplan.cli import main
-
-    capsys.readouterr()
-    code = main([str(a) for a in args])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and err[0].startswith("uavplan: error: "), (code, err)
-    for n in needles:
-        assert n in err[0], (n, err[0])
 
 
 @pytest.fixture
