@@ -168,12 +168,50 @@ def test_defaults_follow_paper_flag_and_can_be_switched():
         assert resolve_options(name, {})[1]["postprocess"] is (not uavplan.planners.get(name).paper)
     assert all(uavplan.planners.get(n).paper for n in ("drrt", "rrt", "astar", "aco"))
     on = uavplan.plan(w, method="drrt", seed=0, postprocess=True)
-    off = uavplan.plan(w, method="drrt_plus", seed=0, postprocess=False)
+    off = uavplan.plan(w, method="drrt_plus", seed=0, postprocess=False, both_directions=False)
     assert "postprocess" in on.extra and "shortcut_path" in on.extra
     assert "postprocess" not in off.extra and "smoothing" in off.extra  # B-spline then
     assert np.array_equal(on.path, off.path)  # same search, only the curve differs
     assert on.metrics["smoothing_time_s"] > 0.0
     assert on.metrics["total_time_s"] == pytest.approx(on.metrics["time_s"] + on.metrics["smoothing_time_s"])
+
+
+def test_both_directions_keeps_the_shorter_curve_and_checks_it():
+    """drrt_plus searches from both ends; both raw paths are shortcut, the shorter one
+    goes on to the arcs, and its raw path is the one returned (start to goal)."""
+    chosen = set()
+    for seed in range(6):
+        w = uavplan.paper_city(seed)
+        both = uavplan.plan(w, method="drrt_plus", seed=seed)
+        one = uavplan.plan(w, method="drrt_plus", seed=seed, both_directions=False)
+        assert both.success and one.success
+        assert both.extra["candidate"]["of"] == 2
+        chosen.add(both.extra["candidate"]["chosen"])
+        pb, po = both.extra["postprocess"], one.extra["postprocess"]
+        assert pb["candidate"] == both.extra["candidate"]["chosen"]
+        if pb["runs"] == po["runs"] == 1:  # same seed: candidate 0 is shortcut exactly as alone
+            assert pb["shortcut_length_m"] <= po["shortcut_length_m"] + 1e-9
+        assert both.metrics["searched"] > one.metrics["searched"]  # both searches are counted
+        assert np.allclose(both.path[0], w.start) and np.allclose(both.path[-1], w.goal)
+        for p in (both.path, both.smoothed_path):
+            assert first_bad_segment(w, p) == -1
+        if both.extra["candidate"]["chosen"] == 0:
+            assert np.array_equal(both.path, one.path)
+    assert chosen == {0, 1}  # each direction wins somewhere on these cities
+
+
+def test_tightening_shortens_and_stays_free():
+    """The tightening pass only ever shortens the shortcut path and keeps it free."""
+    from uavplan.postprocess import shortcut
+
+    for seed in range(10):
+        w = uavplan.paper_city(seed)
+        raw = uavplan.plan(w, method="drrt", seed=seed).path
+        loose = shortcut(w.model, raw, 200, seed, tighten_passes=0)
+        taut = shortcut(w.model, raw, 200, seed, tighten_passes=3, arc_radius=15.0)
+        assert first_bad_segment(w, taut) == -1
+        assert np.array_equal(taut[0], raw[0]) and np.array_equal(taut[-1], raw[-1])
+        assert path_length(taut) <= path_length(loose) + 1e-9
 
 
 def test_seeded_and_reproducible():
@@ -212,3 +250,43 @@ def test_cli(tmp_path):
     bad = run_cli("plan", "--planner", "drrt_plus", "-o", "max_turn_deg=-5", "--out", tmp_path / "x.json")
     assert_one_line_error(bad, "max_turn_deg")
     assert not (tmp_path / "x.json").exists()
+
+
+def test_local_corner_repair_removes_bad_corners_and_keeps_legs_free():
+    """_relocate moves only corners that would break the turn limit, leaves fewer of them,
+    and every moved leg stays exactly free."""
+    import math
+
+    from uavplan import postprocess as P
+    from uavplan.world.city import scaled_city
+
+    R, lim = P.turn_radius(45.0), math.radians(45.0)
+    before_total = after_total = 0
+    for seed in range(3):
+        w = scaled_city(6000, seed)
+        cm = w.model
+        raw = uavplan.plan(w, method="drrt", seed=seed, smooth=False).path
+        S = P.shortcut(cm, raw, 200, seed, 3, R)
+        C, _ = P._merge_close_corners(cm, S, R, P.MAX_MERGES)
+        P._push_out(cm, C, R, P.ARC_STEP_RAD)
+
+        def bad_corners(C):
+            m = len(C)
+            L, phi, th = np.zeros(m), np.zeros(m), np.zeros(m)
+            ui, uo, buf = np.empty(3), np.empty(3), np.empty((40, 3))
+            P._geometry(C, L, phi, th, ui, uo)
+            return sum(P._corner_bad(cm, C, k, phi, th, L, R, P.PRIORITY_TURN * lim, lim, P.R_MIN_FRACTION * R,
+                                     P.ARC_STEP_RAD, ui, uo, buf) for k in range(1, m - 1))
+
+        b0 = bad_corners(C)
+        C2 = C.copy()
+        moved = P._relocate(cm, C2, R, P.PRIORITY_TURN * lim, lim, P.R_MIN_FRACTION * R, P.ARC_STEP_RAD,
+                            P.RELOCATE_SAMPLES, seed)
+        b1 = bad_corners(C2)
+        assert first_bad_segment(w, C2) == -1
+        assert np.array_equal(C2[0], C[0]) and np.array_equal(C2[-1], C[-1])
+        assert moved == int(np.any(C2 != C, axis=1).sum())
+        assert b1 <= b0
+        before_total += b0
+        after_total += b1
+    assert before_total > 0 and after_total < before_total

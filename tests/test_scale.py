@@ -13,8 +13,8 @@ from oracle import first_bad_segment
 
 import uavplan
 from uavplan.errors import InputError
-from uavplan.planners._tree import (NN_TABLE_MAX, grid_dims, nn_insert, nn_nearest, nn_table_size,
-                                    nn_within)
+from uavplan.planners._tree import (COARSE_CELLS, NN_TABLE_MAX, coarse_cell, grid_dims, nn_insert, nn_nearest,
+                                    nn_nearest2, nn_table_size, nn_within)
 from uavplan.world import collision as C
 from uavplan.world.city import paper_city, scaled_city
 
@@ -102,6 +102,58 @@ def test_nearest_and_within_stay_exact_when_the_table_wraps(table):
         m = nn_within(nodes, n, nxt, head, lo, cell, dims, q[0], q[1], q[2], 45.0, out)
         got = np.sort(out[:m])
         assert np.array_equal(got, np.nonzero(d2 <= 45.0 ** 2)[0])  # no duplicates, none missed
+
+
+def test_two_level_nearest_is_exact():
+    """The coarse level of the node grid (uniform samples far from a big tree) gives the
+    same nearest node as a scan of the whole tree, near the tree and far from it."""
+    rng = np.random.default_rng(11)
+    lo, hi = np.zeros(3), np.array([5200.0, 5200.0, 500.0])
+    cell = 30.0
+    dims = grid_dims(lo, hi, cell)
+    cell2 = coarse_cell(lo, hi, cell)
+    dims2 = grid_dims(lo, hi, cell2)
+    assert int(np.prod(dims2)) <= COARSE_CELLS ** 3
+    for n in (65, 300, 2500):
+        nodes = np.linspace((10, 10, 1), (5100, 5000, 60), n) + rng.normal(0, 15, (n, 3))
+        nodes = np.clip(nodes, lo, hi)
+        nxt, nxt2 = np.empty(n, np.int64), np.empty(n, np.int64)
+        head, head2 = np.full(nn_table_size(dims), -1, np.int64), np.full(nn_table_size(dims2), -1, np.int64)
+        for i in range(n):
+            nn_insert(nodes, nxt, head, lo, cell, dims, i)
+            nn_insert(nodes, nxt2, head2, lo, cell2, dims2, i)
+        near = nodes[rng.integers(0, n, 100)] + rng.normal(0, 5, (100, 3))
+        queries = np.vstack([rng.uniform(lo, hi, (300, 3)), near])
+        for q in queries:
+            d2 = ((nodes - q) ** 2).sum(axis=1)
+            k = nn_nearest2(nodes, n, nxt, head, lo, cell, dims, nxt2, head2, cell2, dims2, q[0], q[1], q[2])
+            assert d2[k] == d2.min()
+
+
+def test_segment_answer_does_not_depend_on_its_direction(big):
+    """The index is swept from the segment's first end (so a blocked leg tested from the
+    vertex next to the obstacle fails fast); the answer must not depend on the order."""
+    rng = np.random.default_rng(3)
+    P = rng.uniform(big.lo, big.hi * np.array([1, 1, 0.3]), (4000, 3))
+    Q = P + rng.normal(0, 120, (4000, 3))
+    Q = np.clip(Q, big.lo, big.hi)
+    a = big.segments_free(P, Q)
+    b = big.segments_free(Q, P)
+    assert np.array_equal(a, b)
+    assert 0.05 < a.mean() < 0.95  # both answers occur
+
+
+def test_turn_limit_is_met_in_big_cities():
+    """Local corner repair: on long paths some corner nearly always misses the limit at
+    first; it is repaired where it is instead of redrawing the whole path."""
+    met = 0
+    for seed in range(4):
+        w = scaled_city(600, seed)
+        r = uavplan.plan(w, method="drrt_plus", seed=seed)
+        assert r.success and first_bad_segment(w, r.smoothed_path) == -1
+        met += r.extra["postprocess"]["turn_limit_met"]
+        assert r.extra["postprocess"]["turn_limit_met"] == (r.metrics["smoothed_max_turn_deg"] <= 45.0)
+    assert met == 4
 
 
 @pytest.mark.parametrize("method", ["drrt", "drrt_plus", "rrt_connect"])

@@ -16,7 +16,7 @@ import numpy as np
 from . import planners
 from .airspace import AIRSPACE_PARAMS, apply_airspace
 from .errors import InputError
-from .metrics import compute_metrics
+from .metrics import compute_metrics, path_length
 from .planners.base import Param, Problem
 from .postprocess import POSTPROCESS_PARAMS, postprocess
 from .postprocess import warmup as warmup_postprocess
@@ -205,31 +205,45 @@ def plan(world, start=None, goal=None, method: str = "drrt", seed: int = 0, **op
     success, message = bool(out.success), out.message
     extra = dict(out.extra)
     extra["jit_time_s"] = jit_s
-    if success:
+    candidates = [path] + [np.asarray(p, float).reshape(-1, 3) for p in out.alternatives] if success else []
+    for k, cand in enumerate(candidates):
         # last line of defence: a raw path that is not free (a planner bug) is never returned
-        bad = world.first_collision(path)
-        if bad != -1 or not np.allclose(path[0], start):
-            success, message = False, f"internal check failed: raw path segment {bad} is not free"
-            path = np.zeros((0, 3))
+        bad = world.first_collision(cand)
+        if bad != -1 or not np.allclose(cand[0], start):
+            which = "raw path" if k == 0 else f"alternative raw path {k}"
+            success, message = False, f"internal check failed: {which} segment {bad} is not free"
+            path, candidates = np.zeros((0, 3)), []
+            break
 
     smoothed = None
     smoothing_s = 0.0
     if success and params["postprocess"]:
-        # the flyable curve replaces the B-spline; ``path`` stays the raw search path
+        # the flyable curve replaces the B-spline; ``path`` stays the raw search path (of
+        # the candidate whose shortcut path was the shortest)
         t1 = time.perf_counter()
         smoothed, shortcut_path, pinfo = postprocess(
-            world, path, params["max_turn_deg"], shortcut_tries=params["shortcut_tries"], seed=seed,
-            restarts=params["postprocess_restarts"])
+            world, candidates[0], params["max_turn_deg"], shortcut_tries=params["shortcut_tries"], seed=seed,
+            restarts=params["postprocess_restarts"], tighten_passes=params["tighten_passes"],
+            alternatives=candidates[1:])
+        chosen = pinfo.candidate
         smoothing_s = time.perf_counter() - t1
+        path = candidates[chosen]
         extra["postprocess"] = pinfo.to_dict()
         extra["shortcut_path"] = shortcut_path.tolist()
+        if len(candidates) > 1:
+            extra["candidate"] = {"chosen": chosen, "of": len(candidates)}
         if pinfo.message:
             message = f"{message}; {pinfo.message}"
-    elif success and params["smooth"]:
-        t1 = time.perf_counter()
-        smoothed, info = bspline_smooth(world, path, params["samples_per_span"])
-        smoothing_s = time.perf_counter() - t1
-        extra["smoothing"] = info.to_dict()
+    elif success:
+        if len(candidates) > 1:  # without post-processing the shortest raw path is kept
+            chosen = min(range(len(candidates)), key=lambda k: path_length(candidates[k]))
+            path = candidates[chosen]
+            extra["candidate"] = {"chosen": chosen, "of": len(candidates)}
+        if params["smooth"]:
+            t1 = time.perf_counter()
+            smoothed, info = bspline_smooth(world, path, params["samples_per_span"])
+            smoothing_s = time.perf_counter() - t1
+            extra["smoothing"] = info.to_dict()
 
     metrics = compute_metrics(path, smoothed, success=success, time_s=time_s,
                               smoothing_time_s=smoothing_s, searched=out.searched,

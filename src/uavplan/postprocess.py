@@ -2,27 +2,36 @@
 
 1. **Shortcutting** (every check exact, in the world inflated by ``clearance_m``): a
    greedy forward pass (keep extending a straight leg vertex by vertex while it stays
-   free), random partial shortcuts (cut one corner between points of its two legs, or
-   join two random points of the path, whenever the chord is free) and a greedy
-   line-of-sight pass (from each kept vertex jump to the farthest visible one).  Every
-   replacement is a chord of the sub-path it replaces, so the path only gets shorter.
+   free) and a greedy line-of-sight pass (from each kept vertex jump to the farthest
+   visible one) -- the *quick shortcut* -- then random partial shortcuts (cut one corner
+   between points of its two legs, or join two random points of the path, whenever the
+   chord is free), line of sight again, and **tightening**: each vertex slides towards
+   the chord of its neighbours, then along z, to the farthest free fraction of the move
+   (``tighten_passes``).  Every replacement is a chord of the sub-path it replaces and
+   every move shortens its two legs, so the path only gets shorter.
+   With several candidate raw paths (``alternatives``, e.g. drrt_plus's search from the
+   goal) the one whose quick shortcut is shortest gets the rest of the treatment.
 2. **Room for the arcs**: the shortcut path is taut, its corners touch the obstacles
    they wrap, and an arc, which cuts a corner on its inside, would enter them.  Two
    corners too close for two arcs are merged into one where their outer legs meet; a
    corner whose arc collides is moved outwards along its bisector by about the arc's
-   depth ``R (sec(phi/2) - 1)`` when the new legs and arc are free.
+   depth ``R (sec(phi/2) - 1)`` when the new legs and arc are free; a corner that would
+   still break the turn limit is moved to the shortest of a few random nearby positions
+   that leaves fewer such corners (local repair, :func:`_relocate`).
 3. **Turn-limited filleting**: every corner becomes a circular arc of radius
    ``R = 1.2 * 10 m / max_turn`` (radians), tangent to both legs.  Sampled every 10 m
    along the curve (SPEC section 3) an arc of radius R turns by 10/R per sample, so R
    meets the limit with 20 % to spare for the points where arcs and legs meet.  An arc
    that still meets an obstacle is retried with half the radius (``retries`` times),
    then the corner is left sharp; where two corners' arcs do not both fit on the leg
-   between them, both radii shrink.  An arc is shorter than the tangent legs it replaces.
+   between them, the sharper corner (over 0.8 x the limit) takes its share first and
+   the gentler one the rest.  An arc is shorter than the tangent legs it replaces.
 4. **Verification**: the curve must be free in the planning world and not longer than
    the raw path (else the corners are filleted without step 2, else the shortcut path
    is returned); it is resampled every 10 m to measure its largest turn.  When the turn
-   limit is not met the random shortcuts are redrawn (``restarts``); a turn limit or a
-   clearance still not met is reported in ``PostprocessInfo.message``, never hidden.
+   limit is not met, the next candidate raw path is tried, then the random shortcuts
+   are redrawn (``restarts``); a turn limit or a clearance still not met is reported in
+   ``PostprocessInfo.message``, never hidden.
 
 Clearance: ``clearance_m`` inflates the obstacles for every check (see
 :func:`inflated_model`; boxes grow by a cube, prisms by a disc around the footprint, so
@@ -43,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .metrics import path_length, resample, turning_angles
+from .metrics import path_length, resampled_turns
 from .planners.base import Param
 from .world.collision import F_MARGIN, polyline_first_collision, segment_free
 
@@ -59,11 +68,22 @@ POSTPROCESS_PARAMS = [
           doc="post-processing: random partial shortcuts per draw"),
     Param("postprocess_restarts", 3, int, 1, 100,
           doc="post-processing: shortcut draws tried until the turn limit is met"),
+    Param("tighten_passes", 3, int, 0, 1000,
+          doc="post-processing: passes pulling the shortcut path taut (vertex moves); 0: off"),
 ]
 
 SAMPLE_SPACING_M = 10.0  # SPEC section 3: smoothed turns are measured at 10 m spacing
 RADIUS_SAFETY = 1.2
 ARC_STEP_RAD = math.radians(5.0)  # chord angle of the sampled arcs
+MAX_MERGES = 32  # corner pairs merged at most per curve
+#: corners turning more than this fraction of the limit get their arcs first on a shared leg
+PRIORITY_TURN = 0.8
+#: the local repair: a corner over the turn limit whose arc would be under this fraction
+#: of R (or collide) is moved; ``RELOCATE_SAMPLES`` positions are tried per corner
+R_MIN_FRACTION = 0.9
+RELOCATE_SAMPLES = 64
+RELOCATE_MIN_M = 5.0
+RELOCATE_DEPTHS = 6.0
 
 
 @dataclass
@@ -82,7 +102,9 @@ class PostprocessInfo:
     runs: int = 1  # shortcut draws made (see ``restarts``)
     merged: int = 0  # pairs of close corners replaced by one corner
     pushed: int = 0  # corner vertices moved outwards to make room for their arc
+    relocated: int = 0  # corner vertices moved by the local repair (turn limit)
     fallback: str = ""  # "" or "shortcut": what was returned when the curve failed
+    candidate: int = 0  # which raw path was kept (0: the planner's path, k: its k-th alternative)
     notes: list = field(default_factory=list)
 
     @property
@@ -230,6 +252,11 @@ def _random_shortcuts(cm, P, tries, seed):
     return B[:m].copy()
 
 
+@njit(cache=True, inline="always")
+def _dist(a, b):
+    return np.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
+
+
 @njit(cache=True)
 def _arc_free(cmc, pts, k0, k1):
     for i in range(k0, k1 - 1):
@@ -294,6 +321,112 @@ def _arc_points(v, u_in, u_out, phi, r, arc_step, buf):
 
 
 @njit(cache=True)
+def _arc_room(cm, a, v, c, R, arc_step, u_in, u_out, buf):
+    """Whether the arc of radius R at the corner a-v-c is free (a straight corner has none)."""
+    phi = _corner(a, v, c, u_in, u_out)
+    npts = _arc_points(v, u_in, u_out, phi, R, arc_step, buf)
+    return npts == 0 or _arc_free(cm, buf, 0, npts)
+
+
+#: line-search halvings of a vertex move (the smallest move tried is 1/128 of the first)
+TIGHTEN_HALVINGS = 8
+#: moves tried per vertex: towards the chord, then along z (x and y, modes 3 and 4, gained
+#: nothing on the paper cities for 40 % more time: a taut vertex rests on a vertical edge)
+TIGHTEN_MODES = 2
+
+
+@njit(cache=True)
+def _tighten(cm, P, passes, tol, halvings, modes, R, arc_step):
+    """Pull the path taut: each interior vertex v between a and c moves to shorten
+    |av| + |vc|, first towards its projection on the chord ac, then along each axis to
+    that axis's 1-D optimum (the point dividing the axis span of a and c in the ratio of
+    their distances to the axis line through v, as a light ray would).  Each move is
+    line-searched, halving from the full move, and taken at the first fraction whose two
+    new legs are free; a vertex pressed against an obstacle edge so slides along it.
+
+    Random shortcuts converge slowly near the end (the chord that helps is one in
+    hundreds); these moves go straight for it.  A pass that gains less than ``tol`` per
+    vertex ends the loop.  Every move shortens the path and keeps both legs free.
+
+    A taut corner touches the obstacle it wraps, and its arc (step 3), which cuts the
+    corner on the inside, would then enter it.  So with ``R > 0`` a move is also refused
+    when the arc of radius R at the moved corner meets an obstacle while the arc at the
+    vertex's present position is free: the path is pulled only as taut as its arcs
+    allow, and the corners keep their room (no corner loses its arc to tightening)."""
+    P = P.copy()
+    m = P.shape[0]
+    q = np.empty(3)
+    v2 = np.empty(3)
+    u_in = np.empty(3)
+    u_out = np.empty(3)
+    buf = np.empty((int(np.pi / arc_step) + 4, 3))
+    # a vertex is revisited only when it or a neighbour moved in the previous pass
+    active = np.ones(m, np.bool_)
+    moved = np.zeros(m, np.bool_)
+    for _ in range(passes):
+        gain = 0.0
+        moved[:] = False
+        for k in range(1, m - 1):
+            if not active[k]:
+                continue
+            a = P[k - 1]
+            c = P[k + 1]
+            for mode in range(modes):
+                v = P[k]
+                if mode == 0:  # towards the closest point of the chord
+                    ac = 0.0
+                    av = 0.0
+                    for x in range(3):
+                        ac += (c[x] - a[x]) ** 2
+                        av += (v[x] - a[x]) * (c[x] - a[x])
+                    t = min(1.0, max(0.0, av / ac)) if ac > 0.0 else 0.0
+                    for x in range(3):
+                        q[x] = a[x] + t * (c[x] - a[x])
+                else:  # along one axis: z first (sliding along a vertical edge), then x, y
+                    ax = (2, 0, 1)[mode - 1]
+                    d1 = 0.0
+                    d2 = 0.0
+                    for x in range(3):
+                        if x != ax:
+                            d1 += (a[x] - v[x]) ** 2
+                            d2 += (c[x] - v[x]) ** 2
+                    d1 = np.sqrt(d1)
+                    d2 = np.sqrt(d2)
+                    if d1 + d2 == 0.0:
+                        continue
+                    for x in range(3):
+                        q[x] = v[x]
+                    q[ax] = (a[ax] * d2 + c[ax] * d1) / (d1 + d2)
+                f0 = _dist(a, v) + _dist(v, c)
+                room = R > 0.0 and _arc_room(cm, a, v, c, R, arc_step, u_in, u_out, buf)
+                f = 1.0
+                for _h in range(halvings):
+                    for x in range(3):
+                        v2[x] = v[x] + f * (q[x] - v[x])
+                    d = f0 - (_dist(a, v2) + _dist(v2, c))
+                    if d < tol:
+                        break  # too little left to gain (the objective is convex along the move)
+                    # legs tested from the moved vertex outwards: a blocked one fails fast
+                    if _seg_free(cm, v2, a) and _seg_free(cm, v2, c) and (
+                            not room or _arc_room(cm, a, v2, c, R, arc_step, u_in, u_out, buf)):
+                        gain += d
+                        moved[k] = True
+                        for x in range(3):
+                            P[k, x] = v2[x]
+                        break
+                    f *= 0.5
+        if gain < tol * m:
+            break
+        active[:] = False
+        for k in range(1, m - 1):
+            if moved[k]:
+                active[k - 1] = True
+                active[k] = True
+                active[k + 1] = True
+    return P
+
+
+@njit(cache=True)
 def _push_out(cmc, S, R, arc_step):
     """Make room for the arcs: a corner of a taut path touches the obstacle it wraps,
     so the arc, which lies inside the corner, would enter it.  Such a corner vertex is
@@ -336,35 +469,151 @@ def _push_out(cmc, S, R, arc_step):
 
 
 @njit(cache=True)
-def _fillet(cmc, S, R, arc_step, retries):
+def _geometry(S, L, phi, tan_h, u_in, u_out):
+    """Leg lengths, turning angles and tan(phi / 2) of every corner of S."""
+    m = S.shape[0]
+    for i in range(m - 1):
+        L[i] = _dist(S[i], S[i + 1])
+    phi[0] = 0.0
+    phi[m - 1] = 0.0
+    for k in range(1, m - 1):
+        phi[k] = _corner(S[k - 1], S[k], S[k + 1], u_in, u_out)
+        tan_h[k] = np.tan(0.5 * phi[k]) if phi[k] < np.pi - 1e-6 else np.inf
+
+
+@njit(cache=True)
+def _alloc_radius(k, m, phi, tan_h, L, R, phi_lim):
+    """Arc radius of corner k: the full R unless the tangent lengths of the corners at
+    both ends of a leg do not fit on it.  Then a corner turning by more than ``phi_lim``
+    (which needs its arc to meet the turn limit) takes what it needs first and the
+    gentler one, which may even stay sharp, the rest; two corners alike share the leg
+    in proportion to their needs.  0 for a straight corner or a hairpin."""
+    if phi[k] < 1e-9 or not np.isfinite(tan_h[k]):
+        return 0.0
+    r = R
+    mine = R * tan_h[k]
+    for seg, other in ((k - 1, k - 1), (k, k + 1)):
+        theirs = 0.0
+        if 0 < other < m - 1 and other != k and np.isfinite(tan_h[other]):
+            theirs = R * tan_h[other]
+        if mine + theirs <= L[seg]:
+            continue
+        big_me = phi[k] > phi_lim
+        big_other = theirs > 0.0 and phi[other] > phi_lim
+        if big_me and not big_other:
+            share = min(mine, L[seg])
+        elif big_other and not big_me:
+            share = max(0.0, L[seg] - theirs)
+        else:
+            share = mine * L[seg] / (mine + theirs)
+        r = min(r, share / tan_h[k])
+    return r
+
+
+@njit(cache=True)
+def _corner_bad(cmc, S, k, phi, tan_h, L, R, phi_lim, turn_lim, r_min, arc_step, u_in, u_out, buf):
+    """Whether corner k will break the turn limit: it turns by more than ``turn_lim``
+    and its arc (of the radius it is allotted) is under ``r_min`` or meets an obstacle."""
+    m = S.shape[0]
+    if k < 1 or k > m - 2 or phi[k] <= turn_lim:
+        return False
+    r = _alloc_radius(k, m, phi, tan_h, L, R, phi_lim)
+    if r < r_min:
+        return True
+    _corner(S[k - 1], S[k], S[k + 1], u_in, u_out)
+    npts = _arc_points(S[k], u_in, u_out, phi[k], r, arc_step, buf)
+    return npts > 0 and not _arc_free(cmc, buf, 0, npts)
+
+
+@njit(cache=True)
+def _local_geometry(S, k, L, phi, tan_h, u_in, u_out):
+    """Refresh the legs and corners that a move of vertex k changes."""
+    m = S.shape[0]
+    for i in (k - 1, k):
+        L[i] = _dist(S[i], S[i + 1])
+    for j in (k - 1, k, k + 1):
+        if 0 < j < m - 1:
+            phi[j] = _corner(S[j - 1], S[j], S[j + 1], u_in, u_out)
+            tan_h[j] = np.tan(0.5 * phi[j]) if phi[j] < np.pi - 1e-6 else np.inf
+
+
+@njit(cache=True)
+def _relocate(cmc, S, R, phi_lim, turn_lim, r_min, arc_step, samples, seed):
+    """Local repair of the corners that would break the turn limit (see
+    :func:`_corner_bad`): such a vertex is moved to the shortest of ``samples`` random
+    positions in a ball around it (radius three times its arc's depth, at least 2 m)
+    whose legs are free and which leaves fewer bad corners among it and its two
+    neighbours on each side (their radii depend on it).  Returns how many moved.
+
+    This is what a fresh shortcut draw (``restarts``) does for the whole path, done
+    where it is needed: on a long path some corner nearly always fails, so redrawing
+    everything would cost a multiple of the path for one corner."""
+    np.random.seed(seed)
+    m = S.shape[0]
+    L = np.zeros(m)
+    phi = np.zeros(m)
+    tan_h = np.zeros(m)
+    u_in = np.empty(3)
+    u_out = np.empty(3)
+    buf = np.empty((int(np.pi / arc_step) + 4, 3))
+    _geometry(S, L, phi, tan_h, u_in, u_out)
+    orig = np.empty(3)
+    best = np.empty(3)
+    moved = 0
+    for k in range(1, m - 1):
+        if not _corner_bad(cmc, S, k, phi, tan_h, L, R, phi_lim, turn_lim, r_min, arc_step, u_in, u_out, buf):
+            continue
+        bad0 = 0
+        for j in range(k - 2, k + 3):
+            bad0 += _corner_bad(cmc, S, j, phi, tan_h, L, R, phi_lim, turn_lim, r_min, arc_step, u_in, u_out, buf)
+        orig[:] = S[k]
+        rho = max(RELOCATE_MIN_M, RELOCATE_DEPTHS * R * (1.0 / np.cos(0.5 * min(phi[k], 3.0)) - 1.0))
+        best_bad = bad0
+        best_len = np.inf
+        for _t in range(samples):
+            # a uniform point of the ball around the vertex
+            while True:
+                dx = 2.0 * np.random.random() - 1.0
+                dy = 2.0 * np.random.random() - 1.0
+                dz = 2.0 * np.random.random() - 1.0
+                if dx * dx + dy * dy + dz * dz <= 1.0:
+                    break
+            S[k, 0] = orig[0] + rho * dx
+            S[k, 1] = orig[1] + rho * dy
+            S[k, 2] = orig[2] + rho * dz
+            if _seg_free(cmc, S[k], S[k - 1]) and _seg_free(cmc, S[k], S[k + 1]):
+                _local_geometry(S, k, L, phi, tan_h, u_in, u_out)
+                bad = 0
+                for j in range(k - 2, k + 3):
+                    bad += _corner_bad(cmc, S, j, phi, tan_h, L, R, phi_lim, turn_lim, r_min, arc_step,
+                                       u_in, u_out, buf)
+                ln = L[k - 1] + L[k]
+                if bad < best_bad or (bad == best_bad and bad < bad0 and ln < best_len):
+                    best_bad = bad
+                    best_len = ln
+                    best[:] = S[k]
+            S[k] = orig
+        if best_bad < bad0:
+            S[k] = best
+            moved += 1
+        _local_geometry(S, k, L, phi, tan_h, u_in, u_out)
+    return moved
+
+
+@njit(cache=True)
+def _fillet(cmc, S, R, arc_step, retries, phi_lim):
     """Replace each corner of S by a tangent arc (see the module docstring).  Returns the
     sampled curve and counts (full arcs, reduced arcs, sharp corners)."""
     m = S.shape[0]
     L = np.zeros(m)
-    for i in range(m - 1):
-        L[i] = np.sqrt((S[i + 1, 0] - S[i, 0]) ** 2 + (S[i + 1, 1] - S[i, 1]) ** 2
-                       + (S[i + 1, 2] - S[i, 2]) ** 2)
     u_in = np.empty(3)
     u_out = np.empty(3)
     phi = np.zeros(m)
     tan_h = np.zeros(m)
-    for k in range(1, m - 1):
-        phi[k] = _corner(S[k - 1], S[k], S[k + 1], u_in, u_out)
-        tan_h[k] = np.tan(0.5 * phi[k]) if phi[k] < np.pi - 1e-6 else np.inf
-    # radius per corner: the full R unless the tangent lengths of the corners at both
-    # ends of a leg do not fit on it
+    _geometry(S, L, phi, tan_h, u_in, u_out)
     Rk = np.zeros(m)
     for k in range(1, m - 1):
-        if phi[k] < 1e-9 or not np.isfinite(tan_h[k]):
-            continue
-        r = R
-        for seg, other in ((k - 1, k - 1), (k, k + 1)):
-            need = R * tan_h[k]
-            if 0 < other < m - 1 and other != k and np.isfinite(tan_h[other]):
-                need += R * tan_h[other]
-            if need > L[seg]:
-                r = min(r, R * L[seg] / need)
-        Rk[k] = r
+        Rk[k] = _alloc_radius(k, m, phi, tan_h, L, R, phi_lim)
     nb = int(np.pi / arc_step) + 4
     out = np.empty((2 + m * nb, 3))
     buf = np.empty((nb, 3))
@@ -435,77 +684,142 @@ def inflated_model(cm, margin: float):
     return (F2, I)
 
 
-def shortcut(cm, path: np.ndarray, tries: int = 200, seed: int = 0) -> np.ndarray:
-    """Shortcut ``path`` with chords free in the compiled model ``cm`` (step 1 of the
-    module docstring)."""
+#: a tightening pass that gains less than this per vertex (m) is the last one
+TIGHTEN_TOL_M = 1e-3
+
+
+def quick_shortcut(cm, path: np.ndarray) -> np.ndarray:
+    """The deterministic part of step 1: the greedy forward pass, then the line-of-sight
+    pass.  Cheap (O(n) chords), and already ranks candidate paths as the full step does
+    (on the paper cities the shorter of two candidates was the same in 29 of 30)."""
     P = np.ascontiguousarray(_dedupe(np.asarray(path, float).reshape(-1, 3)))
     if len(P) < 3:
         return P.copy()
-    P = P[_forward_pass(cm, P)]
-    if tries > 0 and len(P) >= 3:
-        P = _random_shortcuts(cm, np.ascontiguousarray(P), int(tries), int(seed))
-    P = np.ascontiguousarray(_dedupe(P))
-    return P[_los_pass(cm, P)]
+    P = np.ascontiguousarray(P[_forward_pass(cm, P)])
+    return np.ascontiguousarray(P[_los_pass(cm, P)])
 
 
-def _merge_close_corners(cmc, S: np.ndarray, R: float, max_merges: int = 32) -> tuple[np.ndarray, int]:
+def shortcut(cm, path: np.ndarray, tries: int = 200, seed: int = 0, tighten_passes: int = 3,
+             arc_radius: float = 0.0, quick: np.ndarray | None = None) -> np.ndarray:
+    """Shortcut ``path`` with chords free in the compiled model ``cm`` (step 1 of the
+    module docstring): :func:`quick_shortcut` (or its result ``quick``, when already
+    computed), random partial shortcuts, line of sight again, then pull it taut
+    (``tighten_passes`` passes of :func:`_tighten`, keeping room for arcs of
+    ``arc_radius`` where there is room now; 0: no arcs)."""
+    P = quick_shortcut(cm, path) if quick is None else np.ascontiguousarray(quick)
+    if len(P) < 3:
+        return P.copy()
+    if tries > 0:
+        P = _random_shortcuts(cm, P, int(tries), int(seed))
+        P = np.ascontiguousarray(_dedupe(P))
+        P = np.ascontiguousarray(P[_los_pass(cm, P)])
+    if tighten_passes > 0 and len(P) >= 3:
+        # moved vertices can line up with their neighbours: one more line-of-sight pass
+        P = np.ascontiguousarray(_dedupe(_tighten(cm, P, int(tighten_passes), TIGHTEN_TOL_M, TIGHTEN_HALVINGS,
+                                                  TIGHTEN_MODES, float(arc_radius), ARC_STEP_RAD)))
+        P = P[_los_pass(cm, P)]
+    return P
+
+
+@njit(cache=True)
+def _merge_close_corners(cmc, S, R, max_merges):
     """Two corners too close for both arcs (their tangent lengths overlap on the leg
     between them) become one corner: the point where the outer legs' lines meet (the
     midpoint of their closest approach), outside both, so one arc of the full radius
-    can take the whole turn.  Accepted when the two new legs are free."""
+    can take the whole turn.  Accepted when the two new legs are free.  The most
+    overlapping pair goes first; a pair that cannot be merged is not tried again.
+    Returns the new corner path and the number of merges."""
     S = S.copy()
+    m = S.shape[0]
+    tried = np.zeros(m, np.bool_)  # per vertex: first corner of a pair already tried
     merges = 0
-    tried = set()
+    L = np.empty(m)
+    u = np.empty((m, 3))
+    th = np.empty(m)
+    v = np.empty(3)
     for _ in range(max_merges):
-        m = len(S)
         if m < 4:
             break
-        d = np.diff(S, axis=0)
-        L = np.linalg.norm(d, axis=1)
-        if np.any(L == 0):
+        degenerate = False
+        for i in range(m - 1):
+            ll = _dist(S[i], S[i + 1])
+            if ll == 0.0:
+                degenerate = True
+                break
+            L[i] = ll
+            for x in range(3):
+                u[i, x] = (S[i + 1, x] - S[i, x]) / ll
+        if degenerate:
             break
-        u = d / L[:, None]
-        phi = np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0))  # corner k = index k-1
-        th = np.tan(0.5 * np.minimum(phi, np.pi - 1e-6))
-        need = R * (th[:-1] + th[1:])  # leg k (1..m-3) between corners k and k+1
-        over = need / L[1:-1]
-        order = [k for k in np.argsort(-over) if over[k] > 1.0 and tuple(S[k + 1]) not in tried]
-        if not order:
+        for k in range(1, m - 1):  # tan(phi / 2) of corner k
+            d = u[k - 1, 0] * u[k, 0] + u[k - 1, 1] * u[k, 1] + u[k - 1, 2] * u[k, 2]
+            phi = np.arccos(min(1.0, max(-1.0, d)))
+            th[k] = np.tan(0.5 * min(phi, np.pi - 1e-6))
+        k = -1
+        worst = 1.0
+        for j in range(1, m - 2):  # leg j joins corners j and j + 1
+            over = R * (th[j] + th[j + 1]) / L[j]
+            if over > worst and not tried[j]:
+                worst = over
+                k = j
+        if k == -1:
             break
-        k = int(order[0]) + 1  # corners k and k+1 (vertex indices)
-        tried.add(tuple(S[k]))
-        a, da = S[k - 1], u[k - 1]
-        b, db = S[k + 2], -u[k + 1]
+        tried[k] = True
         # closest points a + s da, b + t db of the two outer legs' lines
-        w0 = a - b
-        bb = float(da @ db)
+        a = S[k - 1]
+        b = S[k + 2]
+        bb = 0.0
+        dbw = 0.0
+        daw = 0.0
+        for x in range(3):
+            da = u[k - 1, x]
+            db = -u[k + 1, x]
+            w0 = a[x] - b[x]
+            bb += da * db
+            dbw += db * w0
+            daw += da * w0
         den = 1.0 - bb * bb
         if den < 1e-9:
             continue
-        s_ = (bb * float(db @ w0) - float(da @ w0)) / den
-        t_ = (float(db @ w0) - bb * float(da @ w0)) / den
+        s_ = (bb * dbw - daw) / den
+        t_ = (dbw - bb * daw) / den
         if s_ <= L[k - 1] or t_ <= L[k + 1]:
             continue  # the lines meet behind a corner: no single corner replaces the pair
-        v = 0.5 * ((a + s_ * da) + (b + t_ * db))
-        if not (segment_free(cmc, *a, *v) and segment_free(cmc, *v, *b)):
+        for x in range(3):
+            v[x] = 0.5 * ((a[x] + s_ * u[k - 1, x]) + (b[x] - t_ * u[k + 1, x]))
+        if not (_seg_free(cmc, a, v) and _seg_free(cmc, v, b)):
             continue
-        S = np.concatenate([S[:k], v[None], S[k + 2:]])
+        # corners k and k + 1 become v
+        S[k] = v
+        tried[k] = False
+        for i in range(k + 1, m - 1):
+            S[i] = S[i + 1]
+            tried[i] = tried[i + 1]
+        m -= 1
         merges += 1
-    return np.ascontiguousarray(S), merges
+    return S[:m].copy(), merges
 
 
 def postprocess(world, path, max_turn_deg: float = 45.0, clearance_m: float = 0.0,
-                shortcut_tries: int = 200, seed: int = 0, restarts: int = 3, retries: int = 3):
+                shortcut_tries: int = 200, seed: int = 0, restarts: int = 3, retries: int = 3,
+                tighten_passes: int = 3, alternatives=()):
     """Shortcut and fillet ``path`` (free in ``world``).  Returns (curve, shortcut path,
-    PostprocessInfo); the curve is free in ``world`` and no longer than ``path``.
+    PostprocessInfo); the curve is free in ``world`` and no longer than the raw path.
+
+    ``alternatives`` are further raw paths of the same task (other homotopy classes,
+    e.g. drrt_plus's search from the goal): each is shortcut and tightened, and the
+    shortest shortcut path goes on to the arcs; ``PostprocessInfo.candidate`` says which
+    (0: ``path``, k: ``alternatives[k - 1]``) and ``length_in_m`` is its raw length.
 
     When the turn limit is not met, the random shortcuts are redrawn (seeds seed + 1,
     ...; up to ``restarts`` runs in all): another shortcut path often leaves the corners
     more room.  The first run that meets the limit is kept, else the one with the
     smallest turn."""
+    raws = [np.asarray(p, float).reshape(-1, 3) for p in (path, *alternatives)]
     best = None
     for k in range(max(1, restarts)):
-        out = _postprocess_once(world, path, max_turn_deg, clearance_m, shortcut_tries, seed + k, retries)
+        out = _postprocess_once(world, raws, max_turn_deg, clearance_m, shortcut_tries, seed + k, retries,
+                                tighten_passes)
         if best is None or out[2].max_turn_deg < best[2].max_turn_deg:
             best = out
         if out[2].turn_limit_met:
@@ -514,31 +828,58 @@ def postprocess(world, path, max_turn_deg: float = 45.0, clearance_m: float = 0.
     return best
 
 
-def _postprocess_once(world, path, max_turn_deg, clearance_m, shortcut_tries, seed, retries):
-    raw = np.asarray(path, float).reshape(-1, 3)
-    info = PostprocessInfo(length_in_m=path_length(raw))
-    if len(raw) < 2:
+def _shortcut_checked(world, cmc, raw, shortcut_tries, seed, tighten_passes, R, notes, quick=None):
+    """The shortcut path of ``raw``, or ``raw`` itself when it fails the final check."""
+    S = shortcut(cmc, raw, shortcut_tries, seed, tighten_passes, R, quick)
+    if not world.path_free(S) or path_length(S) > path_length(raw):
+        notes.append("shortcut failed the final check; raw path kept")
+        S = _dedupe(raw)
+    return np.ascontiguousarray(S)
+
+
+def _postprocess_once(world, raws, max_turn_deg, clearance_m, shortcut_tries, seed, retries, tighten_passes):
+    if len(raws[0]) < 2:
+        info = PostprocessInfo(length_in_m=path_length(raws[0]))
         info.shortcut_length_m = info.length_out_m = info.length_in_m
-        return raw.copy(), raw.copy(), info
+        return raws[0].copy(), raws[0].copy(), info
     cmc = inflated_model(world.model, clearance_m)
     # a raw segment closer to an obstacle than the clearance stays usable: the result
     # must never be less free than the input (the message reports the shortfall)
-    S = shortcut(cmc, raw, shortcut_tries, seed)
-    if not world.path_free(S) or path_length(S) > info.length_in_m:
-        info.notes.append("shortcut failed the final check; raw path kept")
-        S = np.ascontiguousarray(_dedupe(raw))
-    S = np.ascontiguousarray(S)
+    R = turn_radius(max_turn_deg)
+    # candidates ranked by their quick shortcut; the best one gets the full treatment and
+    # the next one is tried only when the curve misses the turn limit
+    quick = [quick_shortcut(cmc, raw) for raw in raws] if len(raws) > 1 else [None]
+    order = sorted(range(len(raws)), key=lambda k: (path_length(quick[k]), k)) if len(raws) > 1 else [0]
+    best = None
+    for k in order:
+        notes = []
+        S = _shortcut_checked(world, cmc, raws[k], shortcut_tries, seed, tighten_passes, R, notes, quick[k])
+        out = _arc_stage(world, cmc, raws[k], S, k, notes, R, max_turn_deg, clearance_m, retries, seed)
+        if best is None or out[2].max_turn_deg < best[2].max_turn_deg:
+            best = out
+        if out[2].turn_limit_met:
+            break
+    return best
+
+
+def _arc_stage(world, cmc, raw, S, candidate, notes, R, max_turn_deg, clearance_m, retries, seed=0):
+    """Steps 2-4 of the module docstring on the shortcut path S of ``raw``."""
+    info = PostprocessInfo(length_in_m=path_length(raw), candidate=candidate)
+    info.notes.extend(notes)
     info.shortcut_length_m = path_length(S)
     info.shortcut_vertices = int(len(S))
-    R = turn_radius(max_turn_deg)
     info.radius_m = R
-    corners, info.merged = _merge_close_corners(cmc, S, R)
+    corners, info.merged = _merge_close_corners(cmc, S, R, MAX_MERGES)
     pushed = int(_push_out(cmc, corners, R, ARC_STEP_RAD))
+    lim = math.radians(max_turn_deg)
+    info.relocated = int(_relocate(cmc, corners, R, PRIORITY_TURN * lim, lim, R_MIN_FRACTION * R, ARC_STEP_RAD,
+                                   RELOCATE_SAMPLES, seed))
     # merging and pushing corners out lengthen the legs a little; on an already taut raw
     # path that can exceed the raw length, and then the corners are filleted where they are
     curve = None
     for base, moved in ((corners, pushed), (S, 0)):
-        cand, full, reduced, sharp = _fillet(cmc, np.ascontiguousarray(base), R, ARC_STEP_RAD, retries)
+        cand, full, reduced, sharp = _fillet(cmc, np.ascontiguousarray(base), R, ARC_STEP_RAD, retries,
+                                             PRIORITY_TURN * lim)
         cand = _dedupe(cand)
         if world.path_free(cand) and path_length(cand) <= info.length_in_m:
             curve = cand
@@ -552,13 +893,13 @@ def _postprocess_once(world, path, max_turn_deg, clearance_m, shortcut_tries, se
         curve = S
     info.length_out_m = path_length(curve)
 
-    turns = turning_angles(resample(curve, SAMPLE_SPACING_M))
+    turns = resampled_turns(curve, SAMPLE_SPACING_M)
     info.max_turn_deg = float(turns.max()) if turns.size else 0.0
     if info.max_turn_deg > max_turn_deg:
         info.turn_limit_met = False
         info.notes.append(f"turn limit {max_turn_deg:g} deg not met: max turn {info.max_turn_deg:.1f} deg "
                           f"at {int((turns > max_turn_deg).sum())} of {turns.size} points "
-                          f"({sharp} sharp corners, {reduced} reduced arcs)")
+                          f"({info.sharp_corners} sharp corners, {info.fillets_reduced} reduced arcs)")
     if clearance_m > 0:
         bad = int(polyline_first_collision(cmc, np.ascontiguousarray(curve)))
         if bad != -1:

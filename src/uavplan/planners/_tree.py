@@ -86,10 +86,9 @@ def _linear_nearest(nodes, n, qx, qy, qz):
 
 
 @njit(cache=True)
-def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
-    """Index of the tree node nearest to q (ties: the first found)."""
-    if n <= 64:
-        return _linear_nearest(nodes, n, qx, qy, qz)
+def _shell_nearest(nodes, nxt, head, lo, cell, dims, qx, qy, qz, budget):
+    """Nearest node by Chebyshev shells of grid cells around q (ties: the first found);
+    -2 when finding it would take more than ``budget`` cell visits."""
     ci = _cell_of(lo, cell, dims, qx, 0)
     cj = _cell_of(lo, cell, dims, qy, 1)
     ck = _cell_of(lo, cell, dims, qz, 2)
@@ -101,9 +100,8 @@ def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
         # cells of shell r: Chebyshev distance exactly r from (ci, cj, ck)
         side = 2 * r + 1
         scanned += side * side * side - (side - 2) ** 3 if r > 0 else 1
-        # a cell visit costs about two node visits (measured: docs/performance.md)
-        if 2 * scanned > n:
-            return _linear_nearest(nodes, n, qx, qy, qz)
+        if scanned > budget:
+            return -2
         for i in range(max(0, ci - r), min(dims[0] - 1, ci + r) + 1):
             for j in range(max(0, cj - r), min(dims[1] - 1, cj + r) + 1):
                 on_ij = abs(i - ci) == r or abs(j - cj) == r
@@ -128,6 +126,52 @@ def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
         if best != -1 and bd <= (r * cell) * (r * cell):
             return best
     return best
+
+
+@njit(cache=True)
+def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
+    """Index of the tree node nearest to q (ties: the first found)."""
+    if n <= 64:
+        return _linear_nearest(nodes, n, qx, qy, qz)
+    # a cell visit costs about two node visits (measured: docs/performance.md)
+    k = _shell_nearest(nodes, nxt, head, lo, cell, dims, qx, qy, qz, n // 2)
+    if k == -2:
+        return _linear_nearest(nodes, n, qx, qy, qz)
+    return k
+
+
+#: cells per axis of the coarse level of a two-level node grid (at most 8**3 cells)
+COARSE_CELLS = 8
+#: fine-level cell visits a two-level query spends before it asks the coarse level
+#: (shells 0-2); a query that far from every node is answered faster there
+FINE_BUDGET = 125
+#: tree size from which a planner builds the coarse level (smaller trees are scanned)
+COARSE_MIN_NODES = 256
+
+
+@njit(cache=True)
+def coarse_cell(lo, hi, cell):
+    """Cell size of the coarse level: the fine cell, or 1/COARSE_CELLS of the longest side."""
+    ext = 0.0
+    for a in range(3):
+        ext = max(ext, hi[a] - lo[a])
+    return max(cell, ext / COARSE_CELLS)
+
+
+@njit(cache=True)
+def nn_nearest2(nodes, n, nxt, head, lo, cell, dims, nxt2, head2, cell2, dims2, qx, qy, qz):
+    """:func:`nn_nearest` over a two-level grid (the same nodes inserted in a fine grid
+    and in a coarse one).  A query far from the tree, such as a uniform sample in a big
+    city, would scan more fine shells than the tree has nodes and degrade to a scan of
+    the whole tree (O(nodes) per query, O(nodes^2) per search); it is answered on the
+    coarse level instead, which has at most COARSE_CELLS**3 cells.  The answer is the
+    same nearest node (up to exact ties)."""
+    if n <= 64:
+        return _linear_nearest(nodes, n, qx, qy, qz)
+    k = _shell_nearest(nodes, nxt, head, lo, cell, dims, qx, qy, qz, min(n // 2, FINE_BUDGET))
+    if k != -2:
+        return k
+    return nn_nearest(nodes, n, nxt2, head2, lo, cell2, dims2, qx, qy, qz)
 
 
 @njit(cache=True)

@@ -90,6 +90,9 @@ class SearchOutput:
     tree: dict | None = None  # optional: {"nodes": (K,3), "parent": (K,)} or {"cells": (K,3)}
     history: list | None = None  # anytime planners: [(t_s, best_cost), ...]
     extra: dict = field(default_factory=dict)
+    # further start-to-goal paths (other homotopy classes); the front door smooths or
+    # post-processes each and keeps the shortest result
+    alternatives: list = field(default_factory=list)
 
 
 @dataclass

@@ -321,7 +321,13 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
         i0 = 0
     if i1 > nx - 1:
         i1 = nx - 1
-    for i in range(i0, i1 + 1):
+    # columns and rows are visited from p's end towards q's, so an obstacle near p is
+    # met first: callers testing a leg from a vertex that just moved (next to the obstacle
+    # it wraps) get their answer after a cell or two instead of a whole sweep
+    rev_i = qx < px
+    rev_j = qy < py
+    for ii in range(i1 - i0 + 1):
+        i = i1 - ii if rev_i else i0 + ii
         # x range of this column clipped to the segment, then the y range there
         cx0 = ox + i * cell - slack
         cx1 = ox + (i + 1) * cell + slack
@@ -343,7 +349,8 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
             j0 = 0
         if j1 > ny - 1:
             j1 = ny - 1
-        for j in range(j0, j1 + 1):
+        for jj in range(j1 - j0 + 1):
+            j = j1 - jj if rev_j else j0 + jj
             c = i * ny + j
             for s in range(I[st + c], I[st + c + 1]):
                 if _item_hits(F, I, I[it + s], px, py, pz, dx, dy, dz):
