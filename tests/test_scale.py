@@ -13,8 +13,8 @@ from oracle import first_bad_segment
 
 import uavplan
 from uavplan.errors import InputError
-from uavplan.planners._tree import (COARSE_CELLS, NN_TABLE_MAX, coarse_cell, grid_dims, nn_insert, nn_nearest,
-                                    nn_nearest2, nn_table_size, nn_within)
+from uavplan.planners._tree import (COARSE_CELLS, NN_TABLE_MAX, coarse_insert, coarse_nearest, coarse_new,
+                                    grid_dims, nn_insert, nn_nearest, nn_table_size, nn_within)
 from uavplan.world import collision as C
 from uavplan.world.city import paper_city, scaled_city
 
@@ -104,29 +104,26 @@ def test_nearest_and_within_stay_exact_when_the_table_wraps(table):
         assert np.array_equal(got, np.nonzero(d2 <= 45.0 ** 2)[0])  # no duplicates, none missed
 
 
-def test_two_level_nearest_is_exact():
-    """The coarse level of the node grid (uniform samples far from a big tree) gives the
+def test_coarse_level_nearest_is_exact():
+    """The coarse level of the node index (best-first over the bounding boxes of its
+    occupied cells; it answers dRRT's uniform samples once the tree is big) gives the
     same nearest node as a scan of the whole tree, near the tree and far from it."""
     rng = np.random.default_rng(11)
     lo, hi = np.zeros(3), np.array([5200.0, 5200.0, 500.0])
-    cell = 30.0
-    dims = grid_dims(lo, hi, cell)
-    cell2 = coarse_cell(lo, hi, cell)
-    dims2 = grid_dims(lo, hi, cell2)
-    assert int(np.prod(dims2)) <= COARSE_CELLS ** 3
-    for n in (65, 300, 2500):
+    for n in (1, 300, 2500):
+        cell2, dims, head, nxt, box, cells, count = coarse_new(lo, hi, 30.0, n)
+        assert int(np.prod(dims)) <= COARSE_CELLS ** 3
         nodes = np.linspace((10, 10, 1), (5100, 5000, 60), n) + rng.normal(0, 15, (n, 3))
+        nodes[: n // 10] = rng.uniform(lo, hi, (n // 10, 3))  # a few side branches
         nodes = np.clip(nodes, lo, hi)
-        nxt, nxt2 = np.empty(n, np.int64), np.empty(n, np.int64)
-        head, head2 = np.full(nn_table_size(dims), -1, np.int64), np.full(nn_table_size(dims2), -1, np.int64)
         for i in range(n):
-            nn_insert(nodes, nxt, head, lo, cell, dims, i)
-            nn_insert(nodes, nxt2, head2, lo, cell2, dims2, i)
+            coarse_insert(nodes, i, lo, cell2, dims, head, nxt, box, cells, count)
+        assert 0 < count[0] <= min(n, int(np.prod(dims)))
+        lb = np.empty(len(cells))
         near = nodes[rng.integers(0, n, 100)] + rng.normal(0, 5, (100, 3))
-        queries = np.vstack([rng.uniform(lo, hi, (300, 3)), near])
-        for q in queries:
+        for q in np.vstack([rng.uniform(lo, hi, (300, 3)), near]):
             d2 = ((nodes - q) ** 2).sum(axis=1)
-            k = nn_nearest2(nodes, n, nxt, head, lo, cell, dims, nxt2, head2, cell2, dims2, q[0], q[1], q[2])
+            k = coarse_nearest(nodes, head, nxt, box, cells, count, lb, q[0], q[1], q[2])
             assert d2[k] == d2.min()
 
 
