@@ -1,10 +1,12 @@
 """uavplan against OMPL on the same 30 paper cities, same start and goal, same run (issue 6).
 
 OMPL gets its best Python set-up: RealVectorStateSpace(3) over the world bounds, a
-StateValidityChecker calling the same compiled point test, and a MotionValidator
+StateValidityChecker calling the same compiled point test, a MotionValidator
 subclass that answers each edge with ONE exact segment/box test over the same XY
 spatial index (instead of OMPL's default dense state sampling, which would be both
-slower and inexact).  Planners: RRTConnect + simplifySolution(), RRT + simplify,
+slower and inexact), and a termination condition checked in the planner's loop
+(``timedPlannerTerminationCondition``) rather than the one ``solve(seconds)`` builds,
+which runs a watcher thread costing ~1.1 ms per call.  Planners: RRTConnect + simplifySolution(), RRT + simplify,
 InformedRRTstar (1 s) + simplify.  OMPL's total time is solve + simplifySolution.
 
 Every path (uavplan's and OMPL's) is re-checked with ``world.first_collision``; the
@@ -110,8 +112,14 @@ class OmplSetup:
         self.ss.setup()
         for k in self.counts:
             self.counts[k] = 0
+        # SimpleSetup.solve(seconds) wraps the budget in a termination condition that a
+        # separate thread evaluates every min(budget / 100, 0.1) s; starting and joining
+        # that thread cost ~1.1 ms per call here, 20x RRTConnect's own search on these
+        # cities.  The plain timed condition is checked inside the planner's loop instead:
+        # OMPL's best set-up, and the budget is still enforced.
+        ptc = self.ob.timedPlannerTerminationCondition(budget_s)
         t0 = time.perf_counter()
-        status = self.ss.solve(budget_s)
+        status = self.ss.solve(ptc)
         t1 = time.perf_counter()
         search_counts = dict(self.counts)
         exact = bool(status) and bool(self.ss.haveExactSolutionPath())

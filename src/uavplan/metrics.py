@@ -80,6 +80,19 @@ def _resample(p, spacing):
     return out
 
 
+@njit(cache=True)
+def _dedupe(p):
+    keep = np.ones(p.shape[0], np.bool_)
+    for i in range(1, p.shape[0]):
+        keep[i] = p[i, 0] != p[i - 1, 0] or p[i, 1] != p[i - 1, 1] or p[i, 2] != p[i - 1, 2]
+    return p[keep]
+
+
+def dedupe(path) -> np.ndarray:
+    """The path without consecutive repeated points (a contiguous (N, 3) copy)."""
+    return _dedupe(_as_path(path))
+
+
 def _as_path(path) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(path, float).reshape(-1, 3))
 

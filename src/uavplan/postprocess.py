@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .metrics import path_length, resampled_turns
+from .metrics import dedupe, path_length, resampled_turns
 from .planners.base import Param
 from .world.collision import F_MARGIN, polyline_first_collision, segment_free
 
@@ -398,7 +398,7 @@ def _tighten(cm, P, passes, tol, halvings, modes, R, arc_step):
                         q[x] = v[x]
                     q[ax] = (a[ax] * d2 + c[ax] * d1) / (d1 + d2)
                 f0 = _dist(a, v) + _dist(v, c)
-                room = R > 0.0 and _arc_room(cm, a, v, c, R, arc_step, u_in, u_out, buf)
+                room = -1  # whether the arc at v is free: asked only once a move's legs are free
                 f = 1.0
                 for _h in range(halvings):
                     for x in range(3):
@@ -407,8 +407,12 @@ def _tighten(cm, P, passes, tol, halvings, modes, R, arc_step):
                     if d < tol:
                         break  # too little left to gain (the objective is convex along the move)
                     # legs tested from the moved vertex outwards: a blocked one fails fast
-                    if _seg_free(cm, v2, a) and _seg_free(cm, v2, c) and (
-                            not room or _arc_room(cm, a, v2, c, R, arc_step, u_in, u_out, buf)):
+                    ok = _seg_free(cm, v2, a) and _seg_free(cm, v2, c)
+                    if ok and R > 0.0:
+                        if room == -1:
+                            room = 1 if _arc_room(cm, a, v, c, R, arc_step, u_in, u_out, buf) else 0
+                        ok = room == 0 or _arc_room(cm, a, v2, c, R, arc_step, u_in, u_out, buf)
+                    if ok:
                         gain += d
                         moved[k] = True
                         for x in range(3):
@@ -657,12 +661,6 @@ def _fillet(cmc, S, R, arc_step, retries, phi_lim):
 # ----------------------------------------------------------------------- driver
 
 
-def _dedupe(path: np.ndarray) -> np.ndarray:
-    keep = np.ones(len(path), bool)
-    keep[1:] = np.any(np.diff(path, axis=0) != 0.0, axis=1)
-    return path[keep]
-
-
 def turn_radius(max_turn_deg: float, spacing: float = SAMPLE_SPACING_M) -> float:
     """Arc radius that keeps the 10 m-resampled turn under ``max_turn_deg``."""
     return RADIUS_SAFETY * spacing / math.radians(max_turn_deg)
@@ -692,7 +690,7 @@ def quick_shortcut(cm, path: np.ndarray) -> np.ndarray:
     """The deterministic part of step 1: the greedy forward pass, then the line-of-sight
     pass.  Cheap (O(n) chords), and already ranks candidate paths as the full step does
     (on the paper cities the shorter of two candidates was the same in 29 of 30)."""
-    P = np.ascontiguousarray(_dedupe(np.asarray(path, float).reshape(-1, 3)))
+    P = np.ascontiguousarray(dedupe(np.asarray(path, float).reshape(-1, 3)))
     if len(P) < 3:
         return P.copy()
     P = np.ascontiguousarray(P[_forward_pass(cm, P)])
@@ -711,11 +709,11 @@ def shortcut(cm, path: np.ndarray, tries: int = 200, seed: int = 0, tighten_pass
         return P.copy()
     if tries > 0:
         P = _random_shortcuts(cm, P, int(tries), int(seed))
-        P = np.ascontiguousarray(_dedupe(P))
+        P = np.ascontiguousarray(dedupe(P))
         P = np.ascontiguousarray(P[_los_pass(cm, P)])
     if tighten_passes > 0 and len(P) >= 3:
         # moved vertices can line up with their neighbours: one more line-of-sight pass
-        P = np.ascontiguousarray(_dedupe(_tighten(cm, P, int(tighten_passes), TIGHTEN_TOL_M, TIGHTEN_HALVINGS,
+        P = np.ascontiguousarray(dedupe(_tighten(cm, P, int(tighten_passes), TIGHTEN_TOL_M, TIGHTEN_HALVINGS,
                                                   TIGHTEN_MODES, float(arc_radius), ARC_STEP_RAD)))
         P = P[_los_pass(cm, P)]
     return P
@@ -812,10 +810,12 @@ def postprocess(world, path, max_turn_deg: float = 45.0, clearance_m: float = 0.
     (0: ``path``, k: ``alternatives[k - 1]``) and ``length_in_m`` is its raw length.
 
     When the turn limit is not met, the random shortcuts are redrawn (seeds seed + 1,
-    ...; up to ``restarts`` runs in all): another shortcut path often leaves the corners
-    more room.  The first run that meets the limit is kept, else the one with the
-    smallest turn."""
+    ...; up to ``restarts`` runs in all; none without random shortcuts): another
+    shortcut path often leaves the corners more room.  The first run that meets the
+    limit is kept, else the one with the smallest turn."""
     raws = [np.asarray(p, float).reshape(-1, 3) for p in (path, *alternatives)]
+    if shortcut_tries == 0:
+        restarts = 1  # nothing random to redraw: another run would give the same curve
     best = None
     for k in range(max(1, restarts)):
         out = _postprocess_once(world, raws, max_turn_deg, clearance_m, shortcut_tries, seed + k, retries,
@@ -833,7 +833,7 @@ def _shortcut_checked(world, cmc, raw, shortcut_tries, seed, tighten_passes, R, 
     S = shortcut(cmc, raw, shortcut_tries, seed, tighten_passes, R, quick)
     if not world.path_free(S) or path_length(S) > path_length(raw):
         notes.append("shortcut failed the final check; raw path kept")
-        S = _dedupe(raw)
+        S = dedupe(raw)
     return np.ascontiguousarray(S)
 
 
@@ -880,7 +880,7 @@ def _arc_stage(world, cmc, raw, S, candidate, notes, R, max_turn_deg, clearance_
     for base, moved in ((corners, pushed), (S, 0)):
         cand, full, reduced, sharp = _fillet(cmc, np.ascontiguousarray(base), R, ARC_STEP_RAD, retries,
                                              PRIORITY_TURN * lim)
-        cand = _dedupe(cand)
+        cand = dedupe(cand)
         if world.path_free(cand) and path_length(cand) <= info.length_in_m:
             curve = cand
             info.pushed = moved

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .metrics import dedupe
+
 
 @dataclass
 class SmoothingInfo:
@@ -31,12 +33,6 @@ class SmoothingInfo:
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
-
-
-def _dedupe(path: np.ndarray) -> np.ndarray:
-    keep = np.ones(len(path), bool)
-    keep[1:] = np.any(np.diff(path, axis=0) != 0.0, axis=1)
-    return path[keep]
 
 
 @njit(cache=True)
@@ -92,7 +88,7 @@ def _evaluate(ctrl: np.ndarray, samples_per_span: int) -> tuple[np.ndarray, np.n
 def bspline_smooth(world, path, samples_per_span: int = 8, max_rounds: int = 8):
     """Smooth ``path`` (N x 3) in ``world``; returns (smoothed (M x 3), SmoothingInfo)."""
     info = SmoothingInfo()
-    raw = _dedupe(np.asarray(path, float).reshape(-1, 3))
+    raw = dedupe(np.asarray(path, float).reshape(-1, 3))
     if len(raw) < 3:
         return raw.copy(), info
     mult = np.ones(len(raw), np.int64)

@@ -269,13 +269,24 @@ def try_reach_goal(cm, nodes, parent, n, nxt, head, lo, cell, dims, new, goal, t
     return n
 
 
+@njit(cache=True)
+def _trace(nodes, parent, leaf):
+    depth = 0
+    k = leaf
+    while k != -1:
+        depth += 1
+        k = parent[k]
+    out = np.empty((depth, 3))
+    k = leaf
+    for i in range(depth - 1, -1, -1):
+        out[i] = nodes[k]
+        k = parent[k]
+    return out
+
+
 def trace_path(nodes: np.ndarray, parent: np.ndarray, leaf: int) -> np.ndarray:
     """Root-to-leaf path of a tree stored in flat arrays."""
-    idx = []
-    while leaf != -1:
-        idx.append(leaf)
-        leaf = int(parent[leaf])
-    return nodes[idx[::-1]].copy()
+    return _trace(nodes, np.ascontiguousarray(parent), int(leaf))
 
 
 @njit(cache=True)

@@ -27,6 +27,11 @@ from .rrt import tree_output
 PARAMS = DRRT_PARAMS + [
     Param("both_directions", True, bool,
           doc="also search from the goal back to the start; the shorter post-processed path is kept"),
+    # the common post-processing option, with this planner's default: after the greedy
+    # passes and tightening, random shortcuts no longer shorten dRRT's paths (30 paper
+    # cities: 626.0 m with none, 625.7 m with 50 or 200) but cost 0.05-0.2 ms
+    Param("shortcut_tries", 0, int, 0, 1_000_000,
+          doc="post-processing: random partial shortcuts per draw (drrt_plus: none by default)"),
 ]
 
 
