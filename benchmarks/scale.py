@@ -106,8 +106,7 @@ def index_stats(world) -> dict:
     """Cells of the XY obstacle index and how many obstacles each lists."""
     F, I = world.model
     nx, ny = int(I[C.I_NX]), int(I[C.I_NY])
-    st = I[I[C.I_IXSTART]:I[C.I_IXSTART] + nx * ny + 1]
-    per = np.diff(st)
+    per = C.index_cell_counts(world.model)
     return {"cells": nx * ny, "cell_m": float(F[C.F_CELL]), "max_items": int(per.max()),
             "mean_items": float(per.mean())}
 

@@ -58,8 +58,8 @@ def test_obstacle_index_cells_list_a_handful_of_buildings(big):
     few buildings: a segment test touches a few obstacles, never the city's ~6,000."""
     F, I = big.model
     nx, ny = int(I[C.I_NX]), int(I[C.I_NY])
-    start = I[I[C.I_IXSTART]:I[C.I_IXSTART] + nx * ny + 1]
-    per_cell = np.diff(start)
+    per_cell = C.index_cell_counts(big.model)
+    assert per_cell.shape == (nx, ny) and per_cell.sum() >= len(big.obstacles)
     assert F[C.F_CELL] > 20.0
     assert nx * ny <= 4_000_000
     assert per_cell.max() <= 8

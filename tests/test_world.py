@@ -68,9 +68,8 @@ def test_index_lists_only_nearby_obstacles():
 
     w = uavplan.random_city(1, size=(3000, 3000, 500), start=(10, 10, 1), goal=(2900, 2900, 50))
     F, I = w.model
-    nx, ny = I[C.I_NX], I[C.I_NY]
-    start = I[I[C.I_IXSTART]: I[C.I_IXSTART] + nx * ny + 1]
-    per_cell = np.diff(start)
+    per_cell = C.index_cell_counts(w.model)
+    assert per_cell.sum() >= len(w.obstacles)  # every building is listed somewhere
     assert len(w.obstacles) > 1500
     assert per_cell.max() <= 6  # a short segment sees a handful of buildings, not thousands
 
@@ -150,3 +149,31 @@ def test_voxel_world_queries():
     exact = np.array([not path_enters_obstacle(w, [p, q]) for p, q in zip(P, Q)])
     assert not np.any(fast & ~exact)
     assert np.array_equal(fast, exact)
+
+
+def test_index_tiles_list_every_building_in_exactly_its_cells():
+    """The XY index's tiled cell order (and the model's boxes stored in that order): each
+    cell lists every building whose (inflated) footprint box overlaps it, whatever the
+    grid's shape (not a multiple of the tile side)."""
+    from uavplan.world import collision as C
+
+    for size in ((430, 270, 200), (1000, 1000, 300)):
+        w = uavplan.random_city(3, size=size, start=(5, 5, 1), goal=(size[0] - 20, size[1] - 20, 20))
+        F, I = w.model
+        nx, ny = int(I[C.I_NX]), int(I[C.I_NY])
+        assert nx % 8 != 0 or ny % 8 != 0 or size[0] == 1000
+        cell, ox, oy = F[C.F_CELL], F[C.F_IXORG], F[C.F_IXORG + 1]
+        st, it = int(I[C.I_IXSTART]), int(I[C.I_IXITEMS])
+        nb = int(I[C.I_NBOX])
+        boxes = F[int(I[C.I_BOXES]): int(I[C.I_BOXES]) + 6 * nb].reshape(-1, 6)  # the model's own order
+        assert sorted(map(tuple, boxes)) == sorted(map(tuple, w.boxes))  # the same boxes, reordered
+        slack = 1e-9 * cell + F[C.F_MARGIN]
+        for i in range(nx):
+            for j in range(ny):
+                c = int(C.index_cell(i, j, ny))
+                listed = set(I[it + I[st + c]: it + I[st + c + 1]].tolist())
+                x0, y0 = ox + i * cell - slack, oy + j * cell - slack
+                x1, y1 = x0 + cell + 2 * slack, y0 + cell + 2 * slack
+                want = {k for k, b in enumerate(boxes)
+                        if b[0] <= x1 and b[3] >= x0 and b[1] <= y1 and b[4] >= y0}
+                assert want <= listed, (i, j)

@@ -1,9 +1,13 @@
 """uavplan: 3D UAV path planning in cities (dRRT and friends)."""
 
-from .api import PlanResult, plan
-from .errors import InputError
-from .world import Box, Prism, VoxelGrid, World, load_world, paper_city, random_city
-from . import planners
+from . import _jitcache
+
+_jitcache.sync()  # before any kernel is compiled or loaded: no stale cached machine code
+
+from .api import PlanResult, plan  # noqa: E402
+from .errors import InputError  # noqa: E402
+from .world import Box, Prism, VoxelGrid, World, load_world, paper_city, random_city  # noqa: E402
+from . import planners  # noqa: E402
 
 __version__ = "0.1.0"
 

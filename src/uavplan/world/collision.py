@@ -351,7 +351,7 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
             j1 = ny - 1
         for jj in range(j1 - j0 + 1):
             j = j1 - jj if rev_j else j0 + jj
-            c = i * ny + j
+            c = _tile_cell(i, j, ny)
             for s in range(I[st + c], I[st + c + 1]):
                 if _item_hits(F, I, I[it + s], px, py, pz, dx, dy, dz):
                     return False
@@ -483,6 +483,48 @@ def polyline_first_collision(cm, path):
 # ------------------------------------------------------------------------- building models
 
 
+#: the XY index stores its cells in square tiles of 2**TILE_SHIFT x 2**TILE_SHIFT cells,
+#: tile after tile (row-major inside a tile and between tiles).  Row-major order over
+#: the whole grid puts the cell north of a cell a whole row (~1 KB in a 5 km city)
+#: away in memory, so a search along a path touches a new cache line at nearly every
+#: cell; inside an 8 x 8 tile the cells around a segment share a few lines.
+TILE_SHIFT = 3
+
+
+@njit(cache=True, inline="always")
+def _tile_cell(i, j, ny):
+    tj = (ny + (1 << TILE_SHIFT) - 1) >> TILE_SHIFT
+    m = (1 << TILE_SHIFT) - 1
+    return ((((i >> TILE_SHIFT) * tj + (j >> TILE_SHIFT)) << (2 * TILE_SHIFT))
+            + ((i & m) << TILE_SHIFT) + (j & m))
+
+
+def index_cell(i, j, ny):
+    """Slot of XY index cell (i, j) in a grid of ``ny`` rows (numpy arrays or ints)."""
+    tj = (ny + (1 << TILE_SHIFT) - 1) >> TILE_SHIFT
+    m = (1 << TILE_SHIFT) - 1
+    return ((((i >> TILE_SHIFT) * tj + (j >> TILE_SHIFT)) << (2 * TILE_SHIFT))
+            + ((i & m) << TILE_SHIFT) + (j & m))
+
+
+def index_slots(nx: int, ny: int) -> int:
+    """Number of cell slots of an nx x ny XY index (the grid padded to whole tiles)."""
+    t = 1 << TILE_SHIFT
+    return ((nx + t - 1) // t) * ((ny + t - 1) // t) * t * t
+
+
+def index_cell_counts(cm) -> np.ndarray:
+    """Obstacles listed per XY index cell (nx, ny), from a compiled model."""
+    F, I = cm
+    nx, ny = int(I[I_NX]), int(I[I_NY])
+    if nx == 0 or ny == 0:
+        return np.zeros((nx, ny), np.int64)
+    st = I[I[I_IXSTART]:I[I_IXSTART] + index_slots(nx, ny) + 1]
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    c = index_cell(ii, jj, ny)
+    return st[c + 1] - st[c]
+
+
 def build_index(bbox2d: np.ndarray, lo, hi, margin: float, cell: float | None = None):
     """CSR uniform XY grid over the bounds listing the items whose inflated 2D bbox
     overlaps each cell.  ``bbox2d`` is (K, 4): xmin, ymin, xmax, ymax per item.
@@ -510,9 +552,9 @@ def build_index(bbox2d: np.ndarray, lo, hi, margin: float, cell: float | None = 
     items = np.repeat(np.arange(K, dtype=np.int64), per_item)
     first = np.cumsum(per_item) - per_item
     off = np.arange(items.size, dtype=np.int64) - np.repeat(first, per_item)
-    cells = (i0[items] + off // nj[items]) * dims[1] + (j0[items] + off % nj[items])
+    cells = index_cell(i0[items] + off // nj[items], j0[items] + off % nj[items], dims[1])
     order = np.argsort(cells, kind="stable")
-    counts = np.bincount(cells, minlength=int(dims[0] * dims[1]))
+    counts = np.bincount(cells, minlength=index_slots(int(dims[0]), int(dims[1])))
     start = np.zeros(counts.size + 1, np.int64)
     np.cumsum(counts, out=start[1:])
     return org, float(cell), dims, start, items[order]
@@ -535,6 +577,17 @@ def build_model(lo, hi, margin, boxes, prism_z, prism_bbox, ring_start, ring_vst
     P = len(prism_z)
     bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], np.asarray(prism_bbox, float).reshape(-1, 4)])
     org, cell, dims, start, items = build_index(bb2, lo, hi, margin)
+    if len(boxes) > 1 and dims[0] > 0:
+        # the boxes are stored in the index's tile order of their centres, so the boxes a
+        # local search meets lie near each other in memory (the model's box order is
+        # internal: every answer is the same in any order)
+        ci = np.clip(((boxes[:, 0] + boxes[:, 3]) / 2 - org[0]) // cell, 0, dims[0] - 1).astype(np.int64)
+        cj = np.clip(((boxes[:, 1] + boxes[:, 4]) / 2 - org[1]) // cell, 0, dims[1] - 1).astype(np.int64)
+        perm = np.argsort(index_cell(ci, cj, int(dims[1])), kind="stable")
+        if np.any(perm != np.arange(len(boxes))):
+            boxes = boxes[perm]
+            bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], np.asarray(prism_bbox, float).reshape(-1, 4)])
+            org, cell, dims, start, items = build_index(bb2, lo, hi, margin, cell)
     head_f = np.zeros(F_HEADER)
     head_f[F_LO:F_LO + 3] = lo
     head_f[F_HI:F_HI + 3] = hi
