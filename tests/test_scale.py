@@ -13,8 +13,7 @@ from oracle import first_bad_segment
 
 import uavplan
 from uavplan.errors import InputError
-from uavplan.planners._tree import (COARSE_CELLS, NN_TABLE_MAX, coarse_insert, coarse_nearest, coarse_new,
-                                    grid_dims, nn_insert, nn_nearest, nn_table_size, nn_within)
+from uavplan.planners._tree import NN_TABLE_MAX, grid_dims, nn_insert, nn_nearest, nn_table_size, nn_within
 from uavplan.world import collision as C
 from uavplan.world.city import paper_city, scaled_city
 
@@ -102,29 +101,6 @@ def test_nearest_and_within_stay_exact_when_the_table_wraps(table):
         m = nn_within(nodes, n, nxt, head, lo, cell, dims, q[0], q[1], q[2], 45.0, out)
         got = np.sort(out[:m])
         assert np.array_equal(got, np.nonzero(d2 <= 45.0 ** 2)[0])  # no duplicates, none missed
-
-
-def test_coarse_level_nearest_is_exact():
-    """The coarse level of the node index (best-first over the bounding boxes of its
-    occupied cells; it answers dRRT's uniform samples once the tree is big) gives the
-    same nearest node as a scan of the whole tree, near the tree and far from it."""
-    rng = np.random.default_rng(11)
-    lo, hi = np.zeros(3), np.array([5200.0, 5200.0, 500.0])
-    for n in (1, 300, 2500):
-        cell2, dims, head, nxt, box, cells, count = coarse_new(lo, hi, 30.0, n)
-        assert int(np.prod(dims)) <= COARSE_CELLS ** 3
-        nodes = np.linspace((10, 10, 1), (5100, 5000, 60), n) + rng.normal(0, 15, (n, 3))
-        nodes[: n // 10] = rng.uniform(lo, hi, (n // 10, 3))  # a few side branches
-        nodes = np.clip(nodes, lo, hi)
-        for i in range(n):
-            coarse_insert(nodes, i, lo, cell2, dims, head, nxt, box, cells, count)
-        assert 0 < count[0] <= min(n, int(np.prod(dims)))
-        lb = np.empty(len(cells))
-        near = nodes[rng.integers(0, n, 100)] + rng.normal(0, 5, (100, 3))
-        for q in np.vstack([rng.uniform(lo, hi, (300, 3)), near]):
-            d2 = ((nodes - q) ** 2).sum(axis=1)
-            k = coarse_nearest(nodes, head, nxt, box, cells, count, lb, q[0], q[1], q[2])
-            assert d2[k] == d2.min()
 
 
 def test_segment_answer_does_not_depend_on_its_direction(big):

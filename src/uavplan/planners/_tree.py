@@ -128,115 +128,23 @@ def _shell_nearest(nodes, nxt, head, lo, cell, dims, qx, qy, qz, budget):
     return best
 
 
+#: most cells a nearest-neighbour query visits before it scans the tree instead (shells
+#: 0-2).  Queries near the tree (novelty tests, detours) are answered within them; a query
+#: far from every node (a uniform sample in a big city) would otherwise visit up to
+#: nodes / 2 cells, each a cache miss in the head table, before scanning the tree anyway.
+SHELL_BUDGET = 125
+
+
 @njit(cache=True)
 def nn_nearest(nodes, n, nxt, head, lo, cell, dims, qx, qy, qz):
     """Index of the tree node nearest to q (ties: the first found)."""
     if n <= 64:
         return _linear_nearest(nodes, n, qx, qy, qz)
     # a cell visit costs about two node visits (measured: docs/performance.md)
-    k = _shell_nearest(nodes, nxt, head, lo, cell, dims, qx, qy, qz, n // 2)
+    k = _shell_nearest(nodes, nxt, head, lo, cell, dims, qx, qy, qz, min(n // 2, SHELL_BUDGET))
     if k == -2:
         return _linear_nearest(nodes, n, qx, qy, qz)
     return k
-
-
-#: cells per axis of the coarse level of a two-level node index (at most 16**3 cells)
-COARSE_CELLS = 16
-#: tree size from which a planner builds the coarse level (smaller trees are scanned)
-COARSE_MIN_NODES = 256
-
-
-@njit(cache=True)
-def coarse_cell(lo, hi, cell):
-    """Cell size of the coarse level: the fine cell, or 1/COARSE_CELLS of the longest side."""
-    ext = 0.0
-    for a in range(3):
-        ext = max(ext, hi[a] - lo[a])
-    return max(cell, ext / COARSE_CELLS)
-
-
-@njit(cache=True)
-def coarse_new(lo, hi, cell, max_nodes):
-    """An empty coarse level: (dims, head, nxt, box, cells, count).  ``box[c]`` is the
-    bounding box (min xyz, max xyz) of the nodes in cell c, ``cells[:count[0]]`` the
-    cells that hold a node."""
-    cell2 = coarse_cell(lo, hi, cell)
-    dims = grid_dims(lo, hi, cell2)
-    nc = dims[0] * dims[1] * dims[2]
-    head = np.full(nc, -1, np.int64)
-    box = np.empty((nc, 6))
-    return cell2, dims, head, np.empty(max_nodes, np.int64), box, np.empty(nc, np.int64), np.zeros(1, np.int64)
-
-
-@njit(cache=True)
-def coarse_empty():
-    """Placeholders of the coarse level's arrays (same types, nothing allocated) for a
-    planner that builds it only when its tree grows big."""
-    return (1.0, np.zeros(3, np.int64), np.empty(0, np.int64), np.empty(0, np.int64), np.empty((0, 6)),
-            np.empty(0, np.int64), np.zeros(1, np.int64))
-
-
-@njit(cache=True)
-def coarse_insert(nodes, idx, lo, cell2, dims, head, nxt, box, cells, count):
-    i = _cell_of(lo, cell2, dims, nodes[idx, 0], 0)
-    j = _cell_of(lo, cell2, dims, nodes[idx, 1], 1)
-    k = _cell_of(lo, cell2, dims, nodes[idx, 2], 2)
-    c = (i * dims[1] + j) * dims[2] + k
-    if head[c] == -1:
-        cells[count[0]] = c
-        count[0] += 1
-        for a in range(3):
-            box[c, a] = nodes[idx, a]
-            box[c, 3 + a] = nodes[idx, a]
-    else:
-        for a in range(3):
-            box[c, a] = min(box[c, a], nodes[idx, a])
-            box[c, 3 + a] = max(box[c, 3 + a], nodes[idx, a])
-    nxt[idx] = head[c]
-    head[c] = idx
-
-
-@njit(cache=True)
-def coarse_nearest(nodes, head, nxt, box, cells, count, lb, qx, qy, qz):
-    """Nearest node by best-first search over the coarse level's occupied cells: each
-    cell's lower bound is the distance from q to the bounding box of its nodes, cells
-    are opened in increasing bound until the bound reaches the best distance found.
-
-    This answers the queries the fine grid handles worst - a uniform sample in a big
-    city, kilometres from a tree strung along a path, which a shell search can only
-    answer by visiting more cells than the tree has nodes (O(nodes) per query, O(nodes^2)
-    per search).  A path's nodes fill few coarse cells and their boxes are tight, so a
-    query opens one or two cells.  Exact: no node of an unopened cell can be closer."""
-    m = count[0]
-    q = (qx, qy, qz)
-    for t in range(m):
-        c = cells[t]
-        d = 0.0
-        for a in range(3):
-            if q[a] < box[c, a]:
-                d += (box[c, a] - q[a]) ** 2
-            elif q[a] > box[c, 3 + a]:
-                d += (q[a] - box[c, 3 + a]) ** 2
-        lb[t] = d
-    best = -1
-    bd = np.inf
-    while True:
-        j = -1
-        low = np.inf
-        for t in range(m):
-            if lb[t] < low:
-                low = lb[t]
-                j = t
-        if j == -1 or low >= bd:
-            return best
-        lb[j] = np.inf
-        s = head[cells[j]]
-        while s != -1:
-            d = (nodes[s, 0] - qx) ** 2 + (nodes[s, 1] - qy) ** 2 + (nodes[s, 2] - qz) ** 2
-            if d < bd:
-                bd = d
-                best = s
-            s = nxt[s]
 
 
 @njit(cache=True)

@@ -13,8 +13,8 @@ from numba import njit
 from ..errors import InputError
 from ..world.collision import model_bounds, segment_free
 from . import register
-from ._tree import (COARSE_MIN_NODES, coarse_empty, coarse_insert, coarse_nearest, coarse_new, dist, grid_dims,
-                    nn_insert, nn_nearest, nn_table_size, sample_uniform, try_reach_goal)
+from ._tree import (dist, grid_dims, nn_insert, nn_nearest, nn_table_size, sample_uniform,
+                    try_reach_goal)
 from .base import Param, PlannerSpec
 from .rrt import FAILED_LIMIT, NODE_LIMIT, REACHED, tree_output
 
@@ -118,11 +118,6 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
     nodes = np.empty((max_nodes + 1, 3))
     parent = np.empty(max_nodes + 1, np.int64)
     nxt = np.empty(max_nodes + 1, np.int64)
-    # the coarse level of the node index, which answers the uniform samples far from a
-    # big tree (_tree.coarse_nearest), is built once the tree has COARSE_MIN_NODES nodes
-    cell2, dims2, head2, nxt2, box2, cells2, count2 = coarse_empty()
-    lb2 = np.empty(0)
-    coarse = False
     _add(nodes, parent, nxt, head, lo, cell, dims, 0, start[0], start[1], start[2], -1)
     n = 1
     # The goal is the query of most iterations (P_target = 0.9) and, in a big city, far
@@ -155,16 +150,7 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
         elif to_goal:
             near = g_near
         else:
-            if not coarse and n >= COARSE_MIN_NODES:
-                coarse = True
-                cell2, dims2, head2, nxt2, box2, cells2, count2 = coarse_new(lo, hi, cell, max_nodes + 1)
-                lb2 = np.empty(cells2.shape[0])
-                for i in range(n):
-                    coarse_insert(nodes, i, lo, cell2, dims2, head2, nxt2, box2, cells2, count2)
-            if coarse:
-                near = coarse_nearest(nodes, head2, nxt2, box2, cells2, count2, lb2, s[0], s[1], s[2])
-            else:
-                near = nn_nearest(nodes, n, nxt, head, lo, cell, dims, s[0], s[1], s[2])
+            near = nn_nearest(nodes, n, nxt, head, lo, cell, dims, s[0], s[1], s[2])
         xn = nodes[near]
         L = dist(s[0], s[1], s[2], xn[0], xn[1], xn[2])
         if L == 0.0:
@@ -219,8 +205,6 @@ def drrt_kernel(cm, start, goal, step, thr, max_failed, p_target, e, step_min, s
                 lead = n  # the node about to be added
         # 6. add the new node
         _add(nodes, parent, nxt, head, lo, cell, dims, n, p[0], p[1], p[2], near)
-        if coarse:
-            coarse_insert(nodes, n, lo, cell2, dims2, head2, nxt2, box2, cells2, count2)
         d2 = _d2_goal(nodes, n, goal)
         if d2 < g_d2:
             g_near = n
