@@ -338,9 +338,10 @@ TIGHTEN_MODES = 2
 @njit(cache=True)
 def _tighten(cm, P, passes, tol, halvings, modes, R, arc_step):
     """Pull the path taut: each interior vertex v between a and c moves to shorten
-    |av| + |vc|, first towards its projection on the chord ac, then along each axis to
-    that axis's 1-D optimum (the point dividing the axis span of a and c in the ratio of
-    their distances to the axis line through v, as a light ray would).  Each move is
+    |av| + |vc|, first towards its projection on the chord ac, then along the axes z, x,
+    y (the first ``modes - 1`` of them; ``TIGHTEN_MODES`` = 2 uses z only) to that axis's
+    1-D optimum (the point dividing the axis span of a and c in the ratio of their
+    distances to the axis line through v, as a light ray would).  Each move is
     line-searched, halving from the full move, and taken at the first fraction whose two
     new legs are free; a vertex pressed against an obstacle edge so slides along it.
 
