@@ -17,12 +17,14 @@ depends on the seed and the chunk size only, never on where the clock stopped it
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from numba import njit
 
 from ..world.collision import model_bounds, segment_free
 from ._tree import (NodeIndex, _cell_of, _linear_nearest, _slot, dist, grid_dims, nn_insert, nn_nearest,
-                    nn_table_size, scan_slot, sample_uniform, trace_path)
+                    nn_table_size, scan_slot, sample_uniform)
 
 RUNNING, CONNECTED, FULL = 0, 1, 2
 # state slots
@@ -39,6 +41,25 @@ INITIAL_NODES = 4096
 #: search, 8,374 extensions on 2,653 nodes: 9.3 ms of CPU, 5.3 ms with the slot boxes)
 BOX_MIN_NODES = 128
 BOX_MAX_SLOTS = 512
+#: "no bound" for ConnectSearch.run's extension counts
+NO_LIMIT = 2 ** 62
+
+
+#: per thread, the first arrays of the last released search (ConnectSearch.release)
+_FREE = threading.local()
+
+
+def _take_arrays(n: int, slots: int) -> tuple:
+    """(nodes, parent, nxt, head, box) for two trees of ``n`` nodes on ``slots`` grid
+    slots: the released set when its shapes match (then no longer free), else new ones.
+    Always ``n`` nodes, never a grown set: where the arrays fill up (and grow) decides
+    where a chunk ends, and so the search."""
+    a = getattr(_FREE, "arrays", None)
+    if a is not None and a[0].shape[1] == n and a[3].shape[1] == slots:
+        _FREE.arrays = None
+        return a
+    return (np.empty((2, n, 3)), np.empty((2, n), np.int64), np.empty((2, n), np.int64),
+            np.empty((2, slots), np.int64), np.empty((2, slots, 6)))
 
 
 class ConnectSearch:
@@ -57,13 +78,11 @@ class ConnectSearch:
         self.cell = 2.0 * self.step
         self.dims = grid_dims(lo, hi, self.cell)
         self.max_nodes = int(max_nodes)
-        n = min(self.max_nodes, INITIAL_NODES)
-        self.nodes = np.empty((2, n, 3))
-        self.parent = np.empty((2, n), np.int64)
-        self.nxt = np.empty((2, n), np.int64)
-        self.head = np.empty((2, int(nn_table_size(self.dims))), np.int64)
-        # per head slot, the bounding box of its nodes (x0 y0 z0 x1 y1 z1; empty: inverted)
-        self.box = np.empty((2, self.head.shape[1], 6))
+        n, slots = min(self.max_nodes, INITIAL_NODES), int(nn_table_size(self.dims))
+        self._first = _take_arrays(n, slots)
+        # nodes, parents, next-in-slot links, slot heads and, per head slot, the bounding
+        # box of its nodes (x0 y0 z0 x1 y1 z1; empty: inverted)
+        self.nodes, self.parent, self.nxt, self.head, self.box = self._first
         self.size = np.zeros(2, np.int64)
         self.state = np.zeros(6, np.int64)
         self.reset(seed)
@@ -71,13 +90,18 @@ class ConnectSearch:
     def reset(self, seed) -> None:
         """A fresh search with ``seed`` in the same arrays."""
         self.seed = int(seed)
-        self.head.fill(-1)
-        self.box[:, :, :3] = np.inf
-        self.box[:, :, 3:] = -np.inf
-        self.state[:] = 0
-        _init(self.nodes, self.parent, self.nxt, self.head, self.box, self.size, self.lo, self.cell, self.dims,
-              self.start, self.goal)
+        _reset(self.nodes, self.parent, self.nxt, self.head, self.box, self.size, self.state, self.lo, self.cell,
+               self.dims, self.start, self.goal)
         self.status = RUNNING
+
+    def release(self) -> None:
+        """Hand the first arrays to this thread's next search (``reset`` rewrites all that a
+        search reads, so a reused set gives the same search as a fresh one, without the
+        ~25 us of allocating and faulting in ~0.4 MB); this object is unusable after."""
+        if self._first is not None:
+            _FREE.arrays = self._first
+            self._first = None
+            self.nodes = self.parent = self.nxt = self.head = self.box = None
 
     def _grow(self) -> bool:
         n = self.nodes.shape[1]
@@ -91,12 +115,17 @@ class ConnectSearch:
             setattr(self, name, b)
         return True
 
-    def run(self, iters: int) -> int:
-        """``iters`` more iterations (a chunk that fills the arrays grows them and goes on
-        with the next chunk); returns RUNNING, CONNECTED or FULL (``max_nodes`` reached)."""
-        self.status = connect_chunk(self.cm, (self.nodes, self.parent, self.nxt, self.head, self.box, self.size),
-                                    (self.lo, self.cell, self.dims), (self.step, self.step_max, self.e),
-                                    self.band, self.state, int(iters), self.seed)
+    def run(self, iters: int, chunks: int = 1, attempts: int = NO_LIMIT, failed: int = NO_LIMIT) -> int:
+        """Up to ``chunks`` chunks of ``iters`` more iterations, stopping at the first chunk
+        end with at least ``attempts`` extensions or ``failed`` failed ones (a chunk that
+        fills the arrays grows them and goes on with the next chunk); returns RUNNING,
+        CONNECTED or FULL (``max_nodes`` reached).  The search is the same whatever
+        ``chunks``: each chunk is seeded by its number; several chunks in one call only save
+        the calls (each costs ~4 us, as much as ~10 extensions)."""
+        self.status = connect_chunks(self.cm, (self.nodes, self.parent, self.nxt, self.head, self.box, self.size),
+                                     (self.lo, self.cell, self.dims), (self.step, self.step_max, self.e),
+                                     self.band, self.state, int(iters), self.seed,
+                                     (int(chunks), min(int(attempts), NO_LIMIT), min(int(failed), NO_LIMIT)))
         if self.status == FULL and self._grow():
             self.status = RUNNING
         return self.status
@@ -115,10 +144,42 @@ class ConnectSearch:
 
     def path(self) -> np.ndarray:
         """Start tree's branch to the meeting node, then the goal tree's branch back."""
-        m0, m1 = int(self.state[S_MEET0]), int(self.state[S_MEET1])
-        head_part = trace_path(self.nodes[0], self.parent[0], m0)
-        tail_part = trace_path(self.nodes[1], self.parent[1], m1)[::-1]
-        return np.concatenate([head_part, tail_part[1:]])  # the meeting point once
+        return _route(self.nodes, self.parent, int(self.state[S_MEET0]), int(self.state[S_MEET1]))
+
+
+@njit(cache=True)
+def _reset(nodes, parent, nxt, head, box, size, state, lo, cell, dims, start, goal):
+    """Empty slots, empty slot boxes, zero counters, and the two roots (one call: the
+    spare searches reset the arrays up to 6 times a plan)."""
+    head[:, :] = -1
+    box[:, :, :3] = np.inf
+    box[:, :, 3:] = -np.inf
+    state[:] = 0
+    _init(nodes, parent, nxt, head, box, size, lo, cell, dims, start, goal)
+
+
+@njit(cache=True)
+def _route(nodes, parent, m0, m1):
+    """The start tree's branch from its root to node ``m0``, then the goal tree's from
+    ``m1`` back to its root, the meeting point (``m0`` and ``m1`` are the same point) once."""
+    a, k = 0, m0
+    while k != -1:
+        a += 1
+        k = parent[0, k]
+    b, k = 0, m1
+    while k != -1:
+        b += 1
+        k = parent[1, k]
+    out = np.empty((a + b - 1, 3))
+    k = m0
+    for i in range(a - 1, -1, -1):
+        out[i] = nodes[0, k]
+        k = parent[0, k]
+    k = parent[1, m1]
+    for i in range(a, a + b - 1):
+        out[i] = nodes[1, k]
+        k = parent[1, k]
+    return out
 
 
 @njit(cache=True)
@@ -285,6 +346,21 @@ def connect_chunk(cm, trees, grid, steer, band, state, iters, seed):
         a = b
     state[S_TURN] = a
     return 0
+
+
+@njit(cache=True)
+def connect_chunks(cm, trees, grid, steer, band, state, iters, seed, bounds):
+    """:func:`connect_chunk` repeated: ``bounds`` = (chunks, attempts, failed), at most
+    ``chunks`` chunks, stopping at the first chunk end that is not RUNNING or has at least
+    ``attempts`` extensions or ``failed`` failed ones (the caller's own tests between
+    chunks, without a call per chunk)."""
+    chunks, max_attempts, max_failed = bounds
+    status = 0
+    for _ in range(chunks):
+        status = connect_chunk(cm, trees, grid, steer, band, state, iters, seed)
+        if status != 0 or state[S_ATTEMPTS] >= max_attempts or state[S_FAILED] >= max_failed:
+            break
+    return status
 
 
 def warmup():

@@ -23,10 +23,10 @@ def greedy_settings(params: dict, max_nodes: int, scale: float = 1.0) -> tuple:
     """dRRT's settings (a plain DrrtSettings tuple) from drrt_plus's checked ``params``:
     StepSize and StepSize_max times ``scale``, at most ``max_nodes`` nodes, no clock (the
     overall time limit is drrt_plus's: this phase is bounded by the stall test)."""
-    cfg = DrrtSettings.from_params(params, max_nodes)._replace(time_limit_s=np.inf)
+    cfg = DrrtSettings.from_params(params, max_nodes)
     if scale != 1.0:
         cfg = cfg._replace(step=scale * cfg.step, step_max=scale * cfg.step_max)
-    return tuple(cfg)
+    return tuple(cfg)[:-1] + (np.inf,)  # time_limit_s, the last field (NamedTuple._replace costs 2 us)
 
 
 def greedy_search(cm, start, goal, cfg: tuple, params: dict, seed: int):

@@ -52,11 +52,11 @@ import numpy as np
 from ..errors import InputError
 from ..world.collision import segment_free
 from . import register
-from ._connect import CONNECTED, FULL, ConnectSearch, shorten
+from ._connect import CONNECTED, FULL, NO_LIMIT, ConnectSearch, shorten
 from ._connect import warmup as warmup_connect
 from ._greedy import STALLED, greedy_search, greedy_settings
 from .base import Param, PlannerSpec, SearchOutput
-from .drrt import validate
+from .drrt import DrrtSettings, validate
 from .drrt import PARAMS as DRRT_PARAMS
 from .drrt import warmup as warmup_drrt
 from ._tree import trace_path
@@ -66,6 +66,9 @@ from .rrt import FAILED_LIMIT, NODE_LIMIT, REACHED, tree_output
 CHUNK_ITERS = 256
 #: the further (spare) connect searches look at their extension budget this often
 SPARE_CHUNK_ITERS = 32
+#: ... in one kernel call of this many such chunks (CHUNK_ITERS iterations between two
+#: looks at the clock, as for the first route)
+SPARE_CHUNKS = CHUNK_ITERS // SPARE_CHUNK_ITERS
 #: the greedy phase's tree cap: dRRT's arrays are allocated at full size, and 200,000
 #: nodes' worth (8 MB) cost page faults every call; a greedy search that needs more than
 #: this is trapped anyway (it escalates, "hit the node limit")
@@ -133,6 +136,9 @@ PARAMS = [p for p in DRRT_PARAMS if p.name != "time_limit_s"] + [  # its own, ov
           doc="post-processing: random partial shortcuts per draw (drrt_plus: none by default)"),
 ]
 
+#: where a settings tuple holds the node cap
+_MAX_NODES = DrrtSettings._fields.index("max_nodes")
+
 _WHY = {FAILED_LIMIT: "failed", NODE_LIMIT: "hit the node limit", STALLED: "stalled"}
 
 
@@ -140,7 +146,9 @@ def _settings(params, scale=1.0) -> tuple:
     """The greedy phase's settings: with arrays for GREEDY_FIRST_NODES nodes, and with the
     full cap (the same tuple when the cap is no larger)."""
     cap = min(params["max_nodes"], GREEDY_NODES)
-    return greedy_settings(params, min(cap, GREEDY_FIRST_NODES), scale), greedy_settings(params, cap, scale)
+    full = greedy_settings(params, cap, scale)
+    first = min(cap, GREEDY_FIRST_NODES)
+    return (full if first == cap else full[:_MAX_NODES] + (first,) + full[_MAX_NODES + 1:]), full
 
 
 def _greedy_run(cm, a, b, cfgs, params, seed):
@@ -241,10 +249,14 @@ def solve(problem, params, seed) -> SearchOutput:
             # the first route's search: bounded by the restart cap (doubling), but not the
             # last candidate's, so that a route is still found where every run is long
             cap = (restart * 2 ** r if budget is None and restart > 0 and r < params["candidates"] - 1
-                   else np.inf)
+                   else NO_LIMIT)
+            # the spare searches test their budget every SPARE_CHUNK_ITERS iterations, in
+            # the kernel; the clock is read every CHUNK_ITERS iterations either way
+            iters, chunks = (CHUNK_ITERS, 1) if budget is None else (SPARE_CHUNK_ITERS, SPARE_CHUNKS)
+            most = min(budget if budget is not None else NO_LIMIT, cap)
             while (status == 0 and c.failed < params["max_failed"] and time.perf_counter() < deadline
-                   and (budget is None or c.attempts < budget) and c.attempts < cap):
-                status = c.run(CHUNK_ITERS if budget is None else SPARE_CHUNK_ITERS)
+                   and c.attempts < most):
+                status = c.run(iters, chunks, most, params["max_failed"])
             searched, attempts = searched + c.nodes_used, attempts + c.attempts
             accepted += c.attempts - c.failed
             found = status == CONNECTED
@@ -275,6 +287,8 @@ def solve(problem, params, seed) -> SearchOutput:
             if not found and time.perf_counter() >= deadline:
                 escalations.append(f"connect search {r + 1} stopped by the time limit of {limit} s")
                 break
+        if c is not None:
+            c.release()  # its arrays serve the next search in this thread
         escalations.append(f"escalated to the connect search: {n_conn} route(s)")
     extra["routes"] = len(routes)
     msg = "reached goal"
