@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..world.collision import segment_free
+from ..world.collision import chain_free, segment_free
 
 #: chord angle of the sampled arcs
 ARC_STEP_RAD = math.radians(5.0)
@@ -41,15 +41,9 @@ def arc_free(cm, pts, k0, k1):
     """Whether the polyline pts[k0:k1] is free.  Its segments are tested from the middle
     outwards: an arc too deep for its corner meets the obstacle it wraps there, so a
     failing arc costs a segment or two instead of half the arc (the answer does not
-    depend on the order)."""
-    n = k1 - k0 - 1  # segments
-    mid = n // 2
-    for d in range(n):  # mid, mid - 1, mid + 1, mid - 2, ...
-        i = k0 + (mid + d // 2 if d % 2 == 0 else mid - (d + 1) // 2)
-        if not segment_free(cm, pts[i, 0], pts[i, 1], pts[i, 2], pts[i + 1, 0], pts[i + 1, 1],
-                            pts[i + 1, 2]):
-            return False
-    return True
+    depend on the order); a short arc looks the world's index up once
+    (:func:`~uavplan.world.collision.chain_free`)."""
+    return chain_free(cm, pts, k0, k1)
 
 
 @njit(cache=True)

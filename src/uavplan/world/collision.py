@@ -21,6 +21,8 @@ un-inflated solids, which is what the test-suite checks.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -345,6 +347,13 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
     slack = 1e-9 * cell + F[F_MARGIN]
     xa = min(px, qx)
     xb = max(px, qx)
+    ya_ = min(py, qy)
+    yb_ = max(py, qy)
+    za = min(pz, qz)
+    zb = max(pz, qz)
+    nb = I[I_NBOX]
+    ob = I[I_BOXES]
+    m = F[F_MARGIN]
     i0 = int(np.floor((xa - slack - ox) / cell))
     i1 = int(np.floor((xb + slack - ox) / cell))
     if i0 < 0:
@@ -383,7 +392,17 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
             j = j1 - jj if rev_j else j0 + jj
             c = _tile_cell(i, j, ny)
             for s in range(I[st + c], I[st + c + 1]):
-                if _item_hits(F, I, I[it + s], px, py, pz, dx, dy, dz):
+                item = I[it + s]
+                if item < nb:
+                    # a box the segment's extent misses on an axis (by comparisons only)
+                    # is one the slab test rejects on that axis (its division of a
+                    # difference from p by the step is monotone), so the answer is the
+                    # same; on box streets most of a cell's boxes go here
+                    o = ob + 6 * item
+                    if (xb <= F[o] - m or xa >= F[o + 3] + m or yb_ <= F[o + 1] - m or ya_ >= F[o + 4] + m
+                            or zb <= F[o + 2] - m or za >= F[o + 5] + m):
+                        continue
+                if _item_hits(F, I, item, px, py, pz, dx, dy, dz):
                     return False
     return True
 
@@ -477,6 +496,116 @@ def segment_free(cm, px, py, pz, qx, qy, qz):
     return _voxel_segment_free(F, I, px, py, pz, qx, qy, qz)
 
 
+#: a chain of segments (an arc) whose padded extent covers at most this many index cells,
+#: listing at most ``CHAIN_ITEMS`` obstacles, is tested against that list (:func:`chain_free`)
+CHAIN_CELLS = 16
+CHAIN_ITEMS = 48
+
+
+@njit(cache=True)
+def chain_free(cm, pts, k0, k1):
+    """Whether every segment pts[i] -> pts[i + 1], k0 <= i < k1 - 1, is free: the answer of
+    :func:`segment_free` on each, tested from the middle segment outwards (an arc too deep
+    for its corner meets the obstacle it wraps there).
+
+    A short chain (the arc of a corner) looks the index up once: the obstacles of the cells
+    round its extent, padded by twice the query slack, are a superset of those each
+    segment's own sweep visits, and each segment is tested against every one of them with
+    the same test, so the answer is the same; it saves the sweep's cell arithmetic, most of
+    a short segment's test.  A long chain is tested segment by segment."""
+    F, I = cm
+    n = k1 - k0 - 1
+    if n <= 0:
+        return True
+    xa = ya = za = np.inf
+    xb = yb = zb = -np.inf
+    for q in range(k0, k1):
+        x, y, z = pts[q, 0], pts[q, 1], pts[q, 2]
+        if not _in_bounds(F, x, y, z):
+            return False
+        xa = min(xa, x)
+        xb = max(xb, x)
+        ya = min(ya, y)
+        yb = max(yb, y)
+        za = min(za, z)
+        zb = max(zb, z)
+    mid = n // 2
+    nx = I[I_NX]
+    ny = I[I_NY]
+    local = nx > 0 and ny > 0
+    buf = np.empty(CHAIN_ITEMS, np.int64)
+    nbuf = 0
+    if local:
+        cell = F[F_CELL]
+        ox = F[F_IXORG]
+        oy = F[F_IXORG + 1]
+        pad = 2.0 * (1e-9 * cell + F[F_MARGIN])
+        i0 = max(0, int(np.floor((xa - pad - ox) / cell)))
+        i1 = min(nx - 1, int(np.floor((xb + pad - ox) / cell)))
+        j0 = max(0, int(np.floor((ya - pad - oy) / cell)))
+        j1 = min(ny - 1, int(np.floor((yb + pad - oy) / cell)))
+        if (i1 - i0 + 1) * (j1 - j0 + 1) > CHAIN_CELLS:
+            local = False
+        st = I[I_IXSTART]
+        it = I[I_IXITEMS]
+        i = i0
+        while local and i <= i1:
+            for j in range(j0, j1 + 1):
+                c = _tile_cell(i, j, ny)
+                for s in range(I[st + c], I[st + c + 1]):
+                    item = I[it + s]
+                    seen = False
+                    for r in range(nbuf):
+                        if buf[r] == item:
+                            seen = True
+                            break
+                    if seen:
+                        continue
+                    if nbuf == CHAIN_ITEMS:
+                        local = False
+                        break
+                    buf[nbuf] = item
+                    nbuf += 1
+                if not local:
+                    break
+            i += 1
+    if not local:  # segment by segment
+        for d in range(n):
+            i = k0 + (mid + d // 2 if d % 2 == 0 else mid - (d + 1) // 2)
+            if not segment_free(cm, pts[i, 0], pts[i, 1], pts[i, 2], pts[i + 1, 0], pts[i + 1, 1], pts[i + 1, 2]):
+                return False
+        return True
+    nb = I[I_NBOX]
+    ob = I[I_BOXES]
+    m = F[F_MARGIN]
+    voxels = I[I_VX] != 0
+    for d in range(n):
+        i = k0 + (mid + d // 2 if d % 2 == 0 else mid - (d + 1) // 2)
+        px, py, pz = pts[i, 0], pts[i, 1], pts[i, 2]
+        qx, qy, qz = pts[i + 1, 0], pts[i + 1, 1], pts[i + 1, 2]
+        dx = qx - px
+        dy = qy - py
+        dz = qz - pz
+        sxa = min(px, qx)
+        sxb = max(px, qx)
+        sya = min(py, qy)
+        syb = max(py, qy)
+        sza = min(pz, qz)
+        szb = max(pz, qz)
+        for r in range(nbuf):
+            item = buf[r]
+            if item < nb:  # the comparisons-only reject of _index_segment_free
+                o = ob + 6 * item
+                if (sxb <= F[o] - m or sxa >= F[o + 3] + m or syb <= F[o + 1] - m or sya >= F[o + 4] + m
+                        or szb <= F[o + 2] - m or sza >= F[o + 5] + m):
+                    continue
+            if _item_hits(F, I, item, px, py, pz, dx, dy, dz):
+                return False
+        if voxels and not _voxel_segment_free(F, I, px, py, pz, qx, qy, qz):
+            return False
+    return True
+
+
 @njit(cache=True)
 def point_free(cm, x, y, z):
     """True when the point lies in the bounds and inside no (inflated) obstacle."""
@@ -555,39 +684,110 @@ def index_cell_counts(cm) -> np.ndarray:
     return st[c + 1] - st[c]
 
 
-def build_index(bbox2d: np.ndarray, lo, hi, margin: float, cell: float | None = None):
+def index_grid(bbox2d: np.ndarray, lo, hi, cell: float | None = None):
+    """The XY index's grid for items with 2D bboxes ``bbox2d`` (K, 4: xmin, ymin, xmax,
+    ymax): (origin (2,), cell, dims (2,)).  It depends on the items' sizes only, not
+    their order."""
+    K = bbox2d.shape[0]
+    org = np.array([float(lo[0]), float(lo[1])])
+    ex, ey = float(hi[0]) - org[0], float(hi[1]) - org[1]
+    if K == 0:
+        return org, 1.0, np.zeros(2, np.int64)
+    if cell is None:
+        # about one footprint per cell keeps both the cell count and the items per cell small
+        cell = _median_size(np.ascontiguousarray(bbox2d, dtype=np.float64)) * 1.5
+        cell = max(cell, math.sqrt(ex * ey / 4_000_000.0), 1e-3)  # <= ~4M cells
+    cell = float(cell)
+    dims = np.array([max(math.ceil(ex / cell), 1), max(math.ceil(ey / cell), 1)], np.int64)
+    return org, cell, dims
+
+
+@njit(cache=True)
+def _median_size(bb):
+    """The median of the items' x and y sizes (at least 1e-9), as np.median gives it: of
+    2K values, the mean of the two middle ones."""
+    K = bb.shape[0]
+    s = np.empty(2 * K)
+    for k in range(K):
+        s[2 * k] = max(bb[k, 2] - bb[k, 0], 1e-9)
+        s[2 * k + 1] = max(bb[k, 3] - bb[k, 1], 1e-9)
+    s.sort()
+    return (s[K - 1] + s[K]) / 2.0
+
+
+@njit(cache=True)
+def _tile_order(boxes, ox, oy, cell, nx, ny):
+    """The boxes' order by the index slot of their centres (stable)."""
+    n = boxes.shape[0]
+    key = np.empty(n, np.int64)
+    for k in range(n):
+        ci = _clip_cell(np.floor(((boxes[k, 0] + boxes[k, 3]) / 2 - ox) / cell), nx)
+        cj = _clip_cell(np.floor(((boxes[k, 1] + boxes[k, 4]) / 2 - oy) / cell), ny)
+        key[k] = _tile_cell(ci, cj, ny)
+    return np.argsort(key, kind="mergesort")
+
+
+def build_index(bbox2d: np.ndarray, lo, hi, margin: float, cell: float | None = None, grid=None):
     """CSR uniform XY grid over the bounds listing the items whose inflated 2D bbox
-    overlaps each cell.  ``bbox2d`` is (K, 4): xmin, ymin, xmax, ymax per item.
+    overlaps each cell.  ``bbox2d`` is (K, 4): xmin, ymin, xmax, ymax per item; ``grid``
+    is :func:`index_grid`'s answer when already computed.
     Returns (origin (2,), cell, dims (2,), start, items)."""
     K = bbox2d.shape[0]
-    ext = np.asarray(hi[:2], float) - np.asarray(lo[:2], float)
-    org = np.asarray(lo[:2], float)
+    org, cell, dims = index_grid(bbox2d, lo, hi, cell) if grid is None else grid
     if K == 0:
-        return org, 1.0, np.zeros(2, np.int64), np.zeros(1, np.int64), np.zeros(0, np.int64)
-    if cell is None:
-        sizes = np.maximum(bbox2d[:, 2:] - bbox2d[:, :2], 1e-9)
-        # about one footprint per cell keeps both the cell count and the items per cell small
-        cell = float(np.median(sizes)) * 1.5
-        cell = max(cell, float(np.sqrt(ext[0] * ext[1] / 4_000_000.0)), 1e-3)  # <= ~4M cells
-    dims = np.maximum(np.ceil(ext / cell).astype(np.int64), 1)
-    slack = 1e-9 * cell + margin
-    i0 = np.clip(np.floor((bbox2d[:, 0] - slack - org[0]) / cell), 0, dims[0] - 1).astype(np.int64)
-    i1 = np.clip(np.floor((bbox2d[:, 2] + slack - org[0]) / cell), 0, dims[0] - 1).astype(np.int64)
-    j0 = np.clip(np.floor((bbox2d[:, 1] - slack - org[1]) / cell), 0, dims[1] - 1).astype(np.int64)
-    j1 = np.clip(np.floor((bbox2d[:, 3] + slack - org[1]) / cell), 0, dims[1] - 1).astype(np.int64)
-    # every (cell, item) pair at once, item by item and row-major inside an item's cell
-    # rectangle (a Python loop over items took 0.3 s for a 6,000-building city)
-    nj = j1 - j0 + 1
-    per_item = (i1 - i0 + 1) * nj
-    items = np.repeat(np.arange(K, dtype=np.int64), per_item)
-    first = np.cumsum(per_item) - per_item
-    off = np.arange(items.size, dtype=np.int64) - np.repeat(first, per_item)
-    cells = index_cell(i0[items] + off // nj[items], j0[items] + off % nj[items], dims[1])
-    order = np.argsort(cells, kind="stable")
-    counts = np.bincount(cells, minlength=index_slots(int(dims[0]), int(dims[1])))
-    start = np.zeros(counts.size + 1, np.int64)
-    np.cumsum(counts, out=start[1:])
-    return org, float(cell), dims, start, items[order]
+        return org, cell, dims, np.zeros(1, np.int64), np.zeros(0, np.int64)
+    bb = np.ascontiguousarray(bbox2d, dtype=np.float64)
+    start, items = _fill_index(bb, float(org[0]), float(org[1]), float(cell), int(dims[0]), int(dims[1]),
+                               1e-9 * cell + margin)
+    return org, float(cell), dims, start, items
+
+
+@njit(cache=True)
+def _fill_index(bb, ox, oy, cell, nx, ny, slack):
+    """The CSR lists of :func:`build_index` (compiled: a small world's build was mostly
+    numpy's per-call overhead): item k is listed in every cell of its bbox padded by
+    ``slack``, and a cell lists its items in increasing order."""
+    K = bb.shape[0]
+    rng = np.empty((K, 4), np.int64)  # i0, i1, j0, j1
+    counts = np.zeros(index_slots_nb(nx, ny) + 1, np.int64)
+    for k in range(K):
+        i0 = _clip_cell(np.floor((bb[k, 0] - slack - ox) / cell), nx)
+        i1 = _clip_cell(np.floor((bb[k, 2] + slack - ox) / cell), nx)
+        j0 = _clip_cell(np.floor((bb[k, 1] - slack - oy) / cell), ny)
+        j1 = _clip_cell(np.floor((bb[k, 3] + slack - oy) / cell), ny)
+        rng[k, 0] = i0
+        rng[k, 1] = i1
+        rng[k, 2] = j0
+        rng[k, 3] = j1
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                counts[_tile_cell(i, j, ny) + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    items = np.empty(start[-1], np.int64)
+    for k in range(K):
+        for i in range(rng[k, 0], rng[k, 1] + 1):
+            for j in range(rng[k, 2], rng[k, 3] + 1):
+                c = _tile_cell(i, j, ny)
+                items[fill[c]] = k
+                fill[c] += 1
+    return start, items
+
+
+@njit(cache=True, inline="always")
+def _clip_cell(v, n):
+    """np.clip(v, 0, n - 1) of a floored float, as an int."""
+    if v < 0.0:
+        v = 0.0
+    if v > n - 1:
+        v = float(n - 1)
+    return int(v)
+
+
+@njit(cache=True, inline="always")
+def index_slots_nb(nx, ny):
+    t = 1 << TILE_SHIFT
+    return ((nx + t - 1) // t) * ((ny + t - 1) // t) * t * t
 
 
 def pack_bits(occ: np.ndarray) -> np.ndarray:
@@ -605,19 +805,21 @@ def build_model(lo, hi, margin, boxes, prism_z, prism_bbox, ring_start, ring_vst
     """Pack a world's geometry into the (F, I) buffers the kernels read."""
     boxes = np.asarray(boxes, float).reshape(-1, 6)
     P = len(prism_z)
-    bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], np.asarray(prism_bbox, float).reshape(-1, 4)])
-    org, cell, dims, start, items = build_index(bb2, lo, hi, margin)
+    prism_bbox = np.asarray(prism_bbox, float).reshape(-1, 4)
+    bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], prism_bbox])
+    grid = index_grid(bb2, lo, hi)  # the grid does not depend on the items' order
+    org, cell, dims = grid
     if len(boxes) > 1 and dims[0] > 0:
         # the boxes are stored in the index's tile order of their centres, so the boxes a
         # local search meets lie near each other in memory (the model's box order is
         # internal: every answer is the same in any order)
-        ci = np.clip(((boxes[:, 0] + boxes[:, 3]) / 2 - org[0]) // cell, 0, dims[0] - 1).astype(np.int64)
-        cj = np.clip(((boxes[:, 1] + boxes[:, 4]) / 2 - org[1]) // cell, 0, dims[1] - 1).astype(np.int64)
-        perm = np.argsort(index_cell(ci, cj, int(dims[1])), kind="stable")
+        perm = _tile_order(np.ascontiguousarray(boxes), float(org[0]), float(org[1]), cell, int(dims[0]),
+                           int(dims[1]))
         if np.any(perm != np.arange(len(boxes))):
             boxes = boxes[perm]
-            bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], np.asarray(prism_bbox, float).reshape(-1, 4)])
-            org, cell, dims, start, items = build_index(bb2, lo, hi, margin, cell)
+            bb2 = np.concatenate([boxes[:, [0, 1, 3, 4]], prism_bbox])
+    # one index, built on the boxes in their final order
+    org, cell, dims, start, items = build_index(bb2, lo, hi, margin, grid=grid)
     head_f = np.zeros(F_HEADER)
     head_f[F_LO:F_LO + 3] = lo
     head_f[F_HI:F_HI + 3] = hi
