@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..metrics import dedupe_kernel
+from ..world.collision import has_voxels
 from .geometry import ARC_STEP_RAD, arc_room, dist, seg_free
 from .shortcutting import line_of_sight_keep
 
@@ -70,7 +71,7 @@ def _move_target(a, v, c, mode, q):
 
 
 @njit(cache=True, inline="always")  # inlined: a call per vertex and move costs 2-3x the pass
-def _line_search(cm, a, v, c, q, halvings, tol, R, arc_step, u_in, u_out, buf, v2):
+def _line_search(cm, a, v, c, q, halvings, tol, R, arc_step, u_in, u_out, buf, v2, arc_first):
     """The first fraction f = 1, 1/2, 1/4, ... of the move v -> q whose legs (and, with
     R > 0, arc: see the module docstring) are free, into v2; returns the length gained,
     0 when no fraction gains ``tol`` and is free."""
@@ -83,12 +84,20 @@ def _line_search(cm, a, v, c, q, halvings, tol, R, arc_step, u_in, u_out, buf, v
         d = f0 - (dist(a, v2) + dist(v2, c))
         if d < tol:
             return 0.0  # too little left to gain (the objective is convex along the move)
-        # legs tested from the moved vertex outwards: a blocked one fails fast
-        ok = seg_free(cm, v2, a) and seg_free(cm, v2, c)
-        if ok and R > 0.0:
+        # legs tested from the moved vertex outwards: a blocked one fails fast.  The answer
+        # is both tests' conjunction, in either order: on a voxel map (a long leg costs
+        # 1-6 us there, an arc about 1 us) the arc goes first
+        if arc_first and R > 0.0:
             if room == -1:
                 room = 1 if arc_room(cm, a, v, c, R, arc_step, u_in, u_out, buf) else 0
-            ok = room == 0 or arc_room(cm, a, v2, c, R, arc_step, u_in, u_out, buf)
+            ok = (room == 0 or arc_room(cm, a, v2, c, R, arc_step, u_in, u_out, buf)) and seg_free(
+                cm, v2, a) and seg_free(cm, v2, c)
+        else:
+            ok = seg_free(cm, v2, a) and seg_free(cm, v2, c)
+            if ok and R > 0.0:
+                if room == -1:
+                    room = 1 if arc_room(cm, a, v, c, R, arc_step, u_in, u_out, buf) else 0
+                ok = room == 0 or arc_room(cm, a, v2, c, R, arc_step, u_in, u_out, buf)
         if ok:
             return d
         f *= 0.5
@@ -96,7 +105,7 @@ def _line_search(cm, a, v, c, q, halvings, tol, R, arc_step, u_in, u_out, buf, v
 
 
 @njit(cache=True, inline="always")  # inlined: a call per vertex and move costs 2-3x the pass
-def _tighten_vertex(cm, P, k, gain, tol, halvings, modes, R, arc_step, q, v2, u_in, u_out, buf):
+def _tighten_vertex(cm, P, k, gain, tol, halvings, modes, R, arc_step, q, v2, u_in, u_out, buf, arc_first):
     """Every move of vertex k in turn (each from where the previous one left it); returns
     ``gain`` plus the length each move gained (added one by one) and the moves made."""
     a = P[k - 1]
@@ -106,7 +115,7 @@ def _tighten_vertex(cm, P, k, gain, tol, halvings, modes, R, arc_step, q, v2, u_
         v = P[k]
         if not _move_target(a, v, c, mode, q):
             continue
-        d = _line_search(cm, a, v, c, q, halvings, tol, R, arc_step, u_in, u_out, buf, v2)
+        d = _line_search(cm, a, v, c, q, halvings, tol, R, arc_step, u_in, u_out, buf, v2, arc_first)
         if d > 0.0:
             gain += d
             moves += 1
@@ -128,6 +137,7 @@ def tighten_kernel(cm, P, passes, tol, halvings, modes, R, arc_step):
     u_out = np.empty(3)
     buf = np.empty((int(np.pi / arc_step) + 4, 3))
     active = np.ones(m, np.bool_)
+    arc_first = has_voxels(cm)  # which test of a move goes first (_line_search)
     moved = np.zeros(m, np.bool_)
     moves = 0
     runs = 0
@@ -139,7 +149,7 @@ def tighten_kernel(cm, P, passes, tol, halvings, modes, R, arc_step):
             if not active[k]:
                 continue
             gain, n = _tighten_vertex(cm, P, k, gain, tol, halvings, modes, R, arc_step, q, v2, u_in, u_out,
-                                      buf)
+                                      buf, arc_first)
             if n > 0:
                 moved[k] = True
                 moves += n

@@ -36,6 +36,7 @@ from numba import njit
 
 from .corners import bad_corner_count, corner_bad
 from .filleting import limit_radius
+from ..world.collision import has_voxels
 from .geometry import (ARC_STEP_RAD, PRIORITY_TURN, alloc_radius, arc_free, arc_points, corner, corner_workspace, dist,
                        local_geometry, seg_free)
 
@@ -101,7 +102,7 @@ def _far_arc_ok(cmc, S, j, phi, r_lim, R, arc_step, u_in, u_out, buf):
 
 @njit(cache=True)
 def _scan(cmc, S, k, base, b, t, step, i0, i1, j0, j1, best, best_bad, best_cost, enough, phi, tan_h, L, R, r_lim,
-          phi_lim, turn_lim, arc_step, u_in, u_out, buf, arc_ok, cand, cost):
+          phi_lim, turn_lim, arc_step, u_in, u_out, buf, arc_ok, cand, cost, arc_first):
     """Try vertex k at ``base + i step b + j step t`` (i0 <= i <= i1, j0 <= j <= j1) in the
     order of the two legs' length, skipping those not shorter than ``best_cost``; a
     position must fit k and beats ``best`` when it leaves fewer unfit neighbours.  Stops
@@ -120,15 +121,24 @@ def _scan(cmc, S, k, base, b, t, step, i0, i1, j0, j1, best, best_bad, best_cost
         if c >= best_cost and best_bad <= enough:
             break
         p = cand[order[o]]
-        if not (seg_free(cmc, p, S[k - 1]) and seg_free(cmc, p, S[k + 1])):
+        # a position that does not fit k itself is never taken (it would rank as 5 unfit,
+        # and only fewer than 5 moves k), so the answer is the same in either order: on a
+        # voxel map a long leg costs 1-6 us against about 1 us for the arc, and the arc goes
+        # first; among boxes and prisms a leg into the building round the corner fails in
+        # its first cell, and the legs go first
+        if not arc_first and not (seg_free(cmc, p, S[k - 1]) and seg_free(cmc, p, S[k + 1])):
             continue
         S[k] = p
         local_geometry(S, k, L, phi, tan_h, u_in, u_out)
-        bad = 5
-        if phi[k] <= turn_lim or _limit_arc_fits(cmc, S, k, phi, tan_h, L, R, r_lim, phi_lim, arc_step, u_in, u_out,
-                                                 buf):
-            bad = _unfit_neighbours(cmc, S, k, phi, tan_h, L, R, r_lim, phi_lim, turn_lim, arc_step, u_in, u_out, buf,
-                                    best_bad if c >= best_cost else best_bad + 1, arc_ok)
+        if not (phi[k] <= turn_lim or _limit_arc_fits(cmc, S, k, phi, tan_h, L, R, r_lim, phi_lim, arc_step, u_in,
+                                                      u_out, buf)):
+            S[k] = orig
+            continue
+        if arc_first and not (seg_free(cmc, p, S[k - 1]) and seg_free(cmc, p, S[k + 1])):
+            S[k] = orig
+            continue
+        bad = _unfit_neighbours(cmc, S, k, phi, tan_h, L, R, r_lim, phi_lim, turn_lim, arc_step, u_in, u_out, buf,
+                                best_bad if c >= best_cost else best_bad + 1, arc_ok)
         S[k] = orig
         if bad < best_bad or (bad == best_bad and c < best_cost):
             best_bad = bad
@@ -157,6 +167,7 @@ def widen_kernel(cmc, S, R, r_lim, phi_lim, turn_lim, arc_step, grid, span_depth
     best = np.empty(3)
     base = np.empty(3)
     arc_ok = np.zeros(2, np.bool_)
+    arc_first = has_voxels(cmc)  # which candidate test goes first (_scan)
     # whether corner k fits, and whether no position fits it, depend on vertices k - 2 ..
     # k + 2 only (its legs and its neighbours' angles, which share its legs): a corner
     # settled (fit, or not movable) after the last move among them is not looked at again
@@ -203,12 +214,12 @@ def widen_kernel(cmc, S, R, r_lim, phi_lim, turn_lim, arc_step, grid, span_depth
             base[:] = S[k]
             best_bad, best_cost = _scan(cmc, S, k, base, b, t, step, 0, grid, -grid, grid, best, 5, np.inf, enough,
                                         phi, tan_h, L, R, r_lim, phi_lim, turn_lim, arc_step, u_in, u_out, buf, arc_ok,
-                                        cand, cost)
+                                        cand, cost, arc_first)
             if best_bad < 5:
                 base[:] = best
                 best_bad, best_cost = _scan(cmc, S, k, base, b, t, 0.5 * step, -2, 2, -2, 2, best, best_bad, best_cost,
                                             best_bad, phi, tan_h, L, R, r_lim, phi_lim, turn_lim, arc_step, u_in,
-                                            u_out, buf, arc_ok, cand, cost)
+                                            u_out, buf, arc_ok, cand, cost, arc_first)
                 S[k] = best
                 moves += 1
                 moved = True

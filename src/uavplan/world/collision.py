@@ -607,6 +607,13 @@ def chain_free(cm, pts, k0, k1):
 
 
 @njit(cache=True)
+def has_voxels(cm):
+    """Whether the model has a voxel grid (its segment tests then visit every voxel along
+    the segment: a long one costs several microseconds)."""
+    return cm[1][I_VX] != 0
+
+
+@njit(cache=True)
 def point_free(cm, x, y, z):
     """True when the point lies in the bounds and inside no (inflated) obstacle."""
     return segment_free(cm, x, y, z, x, y, z)
