@@ -70,8 +70,15 @@ def _dijkstra_with_corners(grid, s, t, cost, dirs):
     return float(dist[ti * 27:ti * 27 + 27].min())
 
 
-@pytest.mark.parametrize("seed,model", [(0, "bent"), (1, "bent"), (2, "m100 wind"), (3, "m100 still")])
-def test_energy_astar_with_corners_is_exact_against_dijkstra(seed, model):
+@pytest.mark.parametrize("seed,model,slack", [(0, "bent", None), (1, "bent", None), (2, "m100 wind", None),
+                                              (3, "m100 still", None), (0, "bent", 0.0), (2, "m100 wind", 0.0)])
+def test_energy_astar_with_corners_is_exact_against_dijkstra(seed, model, slack, monkeypatch):
+    """slack 0: the heuristic's backward search stops as soon as it may, so most cells get
+    the bound's weaker estimate; the route's cost must be the same."""
+    if slack is not None:
+        from uavplan.planners import _heading
+
+        monkeypatch.setattr(_heading, "SLACK", slack)
     from uavplan.planners._grid import MOVES, endpoint_cell, grid_for
     from uavplan.planners.astar import PARAMS, solve
     from uavplan.planners.base import Problem
@@ -161,3 +168,77 @@ def test_energy_route_on_a_coarse_grid_never_flies_more_than_the_shortest_on_the
     assert E.metrics["energy_wh"] <= short * (1 + 1e-12)
     fly = E.extra["energy_choice"]["trajectory_energy_wh"]
     assert fly[1] == pytest.approx(short, rel=1e-12)  # the fallback is exactly that shortest route
+
+
+def _cell_costs_to_goal(grid, t, mcost):
+    """Brute force: scipy's Dijkstra over the free cells and allowed moves, reversed, from
+    goal cell t; the cost of each padded flat cell to t (inf where it cannot reach t)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from uavplan.planners._grid import MOVES
+
+    P = grid.padded
+    occ = grid.occ.reshape(P).astype(bool)
+    rows, cols, wts = [], [], []
+    for i in range(1, P[0] - 1):
+        for j in range(1, P[1] - 1):
+            for k in range(1, P[2] - 1):
+                if occ[i, j, k]:
+                    continue
+                for m, d in enumerate(MOVES):
+                    a = (i + d[0], j + d[1], k + d[2])
+                    if occ[min(i, a[0]):max(i, a[0]) + 1, min(j, a[1]):max(j, a[1]) + 1,
+                           min(k, a[2]):max(k, a[2]) + 1].any():
+                        continue
+                    rows.append(np.ravel_multi_index(a, P))  # reversed: v -> u
+                    cols.append(np.ravel_multi_index((i, j, k), P))
+                    wts.append(mcost[k, m])
+    n = int(np.prod(P))
+    M = coo_matrix((wts, (rows, cols)), shape=(n, n)).tocsr()
+    return dijkstra(M, indices=t), (rows, cols, wts)
+
+
+@pytest.mark.parametrize("slack", [0.0, 0.5, 1e9])
+def test_heuristic_table_is_exact_where_closed_and_a_consistent_lower_bound_elsewhere(slack):
+    """The backward search behind the corner search's heuristic (_heading.cost_to_go),
+    against a brute-force Dijkstra: closed cells hold their exact cost of moves to the
+    goal; every other cell's estimate is at most its cost; and the heuristic the forward
+    search reads is consistent over every allowed move (what keeps A* exact)."""
+    from uavplan.planners import _heading
+    from uavplan.planners._grid import MOVES, endpoint_cell, grid_for
+    from uavplan.planners._heap import support
+    from uavplan.planners.astar import dual_vertices, energy_table
+    from uavplan.world.city import random_city
+
+    w = random_city(5, size=(20, 20, 10), start=(1, 1, 1), goal=(18, 17, 5))
+    grid, _ = grid_for(w, 2.0)
+    mcost, _ = energy_table(grid, EnergyCost("matrice100", "5@200,0.3"))
+    dual = dual_vertices(mcost.min(axis=0))
+    s = grid.flat(endpoint_cell(w, grid, w.start, "start"))
+    t = grid.flat(endpoint_cell(w, grid, w.goal, "goal"))
+    hc = _heading.heuristic_table(grid, s, t, mcost, dual, slack)
+    ref, (rows, cols, wts) = _cell_costs_to_goal(grid, t, mcost)
+    P = grid.padded
+    idx = np.array(np.unravel_index(np.arange(grid.occ.size), P)).T
+
+    def h(u):  # as heading_kernel reads it
+        if hc.closed[u]:
+            return hc.h[u]
+        if hc.bound == np.inf:
+            return np.inf
+        return max(hc.bound - support(dual, *(idx[u] - idx[s])), support(dual, *(idx[t] - idx[u])))
+
+    closed = np.nonzero(hc.closed)[0]
+    assert hc.closed[s] and len(closed) > 1
+    assert np.allclose(hc.h[closed], ref[closed], rtol=1e-12, atol=0)
+    if slack < 1e6:
+        assert len(closed) < np.isfinite(ref).sum()  # the bound was used
+    else:
+        assert hc.bound == np.inf and len(closed) == np.isfinite(ref).sum()
+    free = np.nonzero(grid.occ == 0)[0]
+    hs = np.array([h(u) for u in free])
+    assert np.all(hs <= ref[free] * (1 + 1e-12) + 1e-12)  # admissible (inf only where unreachable)
+    hv = dict(zip(free.tolist(), hs))
+    for v, u, c in zip(rows, cols, wts):  # the move u -> v of cost c
+        assert hv[u] <= c + hv[v] + 1e-9 or hv[v] == np.inf

@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .. import progress
-from ._grid import allowed_moves
+from ._grid import MOVES, allowed_moves
 from ._heap import _pop, _push, heap_key, support
 
 NDIR = 27  # incoming move 0..25, or START (the start state has none)
@@ -38,10 +39,22 @@ START = 26
 FOUND, EXHAUSTED, PAUSED, HEAP_FULL, POOL_FULL = 0, 1, 2, 3, 4
 SEEN, CLOSED = 1, 2
 CHUNK = 250_000
+#: REVERSE[m]: the move -MOVES[m]
+REVERSE = np.array([int(np.nonzero((MOVES == -m).all(axis=1))[0][0]) for m in MOVES], np.int64)
+
+
+class CostToGo(NamedTuple):
+    """The heuristic's table (:func:`cost_to_go`), as the forward kernel reads it."""
+
+    h: np.ndarray  # (cells,) cost of the moves alone to the goal, exact where closed
+    closed: np.ndarray  # (cells,) uint8: 1 where the backward search closed the cell
+    bound: float  # every other cell u costs at least bound - support(dual, u - start); inf: unreachable
+    dual: np.ndarray  # (K, 3) dual vertices of the moves' cheapest costs
+    start: int  # flat start cell
 
 
 @njit(cache=True)
-def heading_kernel(grid, mcost, turn, tmin, hy, blk, g, par, flag, hp, ctr, goal, budget):
+def heading_kernel(grid, mcost, turn, tmin, hc, blk, g, par, flag, hp, ctr, goal, budget):
     """Expand up to ``budget`` states (cell * 27 + incoming move) towards flat cell ``goal``.
     ``mcost`` (padded levels, 26): move costs; ``turn`` (27, 26): corner cost from incoming
     move d to move m (row START: 0); ``tmin[m]``: the cheapest corner out of move m;
@@ -52,6 +65,9 @@ def heading_kernel(grid, mcost, turn, tmin, hy, blk, g, par, flag, hp, ctr, goal
     gi = goal // (PY * PZ)
     gj = (goal // PZ) % PY
     gk = goal % PZ
+    si = hc.start // (PY * PZ)
+    sj = (hc.start // PZ) % PY
+    sk = hc.start % PZ
     ok = np.zeros(26, np.uint8)
     n = ctr[0]
     used = ctr[3]
@@ -92,6 +108,8 @@ def heading_kernel(grid, mcost, turn, tmin, hy, blk, g, par, flag, hp, ctr, goal
             if not ok[m]:
                 continue
             v = cu + off[m]
+            if hc.bound == np.inf and not hc.closed[v]:
+                continue  # the goal cannot be reached from v
             bv = blk[v]
             if bv == 0:
                 bv = used
@@ -109,7 +127,11 @@ def heading_kernel(grid, mcost, turn, tmin, hy, blk, g, par, flag, hp, ctr, goal
             dx = gi - ui - moves[m, 0]
             dy = gj - uj - moves[m, 1]
             dz = gk - uk - moves[m, 2]
-            h = support(hy, dx, dy, dz)
+            if hc.closed[v]:
+                h = hc.h[v]
+            else:  # at least the bound less the way from the start (see cost_to_go)
+                h = max(hc.bound - support(hc.dual, ui + moves[m, 0] - si, uj + moves[m, 1] - sj,
+                                           uk + moves[m, 2] - sk), support(hc.dual, dx, dy, dz))
             # at least one more corner unless the goal lies straight ahead along m
             k = max(abs(dx), abs(dy), abs(dz))
             if k > 0 and (dx != k * moves[m, 0] or dy != k * moves[m, 1] or dz != k * moves[m, 2]):
@@ -123,6 +145,80 @@ def heading_kernel(grid, mcost, turn, tmin, hy, blk, g, par, flag, hp, ctr, goal
     ctr[2] = peak
     ctr[3] = used
     return status
+
+
+@njit(cache=True)
+def cost_to_go(grid, mcost, rev, dual, start, goal, h, closed, hp, ctr, bound, slack):
+    """The heuristic's table: a backward A* from the goal towards flat cell ``start`` over
+    the cells and moves alone (no corners), each move costed per level by ``mcost`` as the
+    forward search charges it.  A cell it closes (``closed[u] = 1``) holds in ``h[u]`` the
+    cheapest cost of any move sequence from u to the goal.  Its own heuristic is the dual
+    support from the start (``dual``: the vertices of the moves' cheapest costs, as in
+    :mod:`.astar`), consistent, so closing order is A*'s.  It runs until the start is
+    closed, then on until the smallest open key exceeds ``bound[0] = h[start] * (1 +
+    slack)``; every cell it did not close has then a cost to the goal of at least
+    ``bound[0] - support(dual, u - start)`` (its cheapest sequence passes an open cell).
+    When the open list empties first, ``bound[0] = inf``: a cell not closed cannot reach
+    the goal.  A move's bounding cube is the same both ways, so the moves allowed out of
+    v are the reverses of the moves into v.  Keys are the bits of f = g + support (a
+    non-negative float64 orders like its bit pattern read as int64): an exact order, and
+    an entry whose key is no longer its cell's is stale.  The caller fills ``h`` with inf
+    but ``h[goal] = 0`` and ``closed`` with 0; ``ctr``: [heap size, phase (-1: not started, 0: until the start is closed, 1: on to the bound)].
+    Returns False when the heap is full (grow it and call again: it goes on where it
+    stopped)."""
+    PY, PZ, off, moves = grid.PY, grid.PZ, grid.off, grid.moves
+    si = start // (PY * PZ)
+    sj = (start // PZ) % PY
+    sk = start % PZ
+    ok = np.zeros(26, np.uint8)
+    fbits = np.empty(1, np.float64)
+    ibits = fbits.view(np.int64)
+    cap = hp.shape[0] // 2
+    n = ctr[0]
+    if ctr[1] == -1:  # the first call: seed the goal (its key computed as at its pop)
+        fbits[0] = h[goal] + support(dual, goal // (PY * PZ) - si, (goal // PZ) % PY - sj, goal % PZ - sk)
+        hp[0] = ibits[0]
+        hp[1] = goal
+        n = 1
+        ctr[1] = 0
+    while n > 0:
+        if n + 26 > cap:
+            ctr[0] = n
+            return False
+        key = hp[0]
+        if ctr[1] == 1:
+            ibits[0] = key
+            if fbits[0] > bound[0]:
+                ctr[0] = n
+                return True
+        v = _pop(hp, n)
+        n -= 1
+        vi = v // (PY * PZ)
+        vj = (v // PZ) % PY
+        vk = v % PZ
+        hv = h[v]
+        fbits[0] = hv + support(dual, vi - si, vj - sj, vk - sk)
+        if key != ibits[0]:
+            continue  # a stale entry: the cell was reached cheaper since
+        closed[v] = 1
+        if v == start and ctr[1] == 0:
+            ctr[1] = 1
+            bound[0] = hv * (1.0 + slack)
+        allowed_moves(grid, v, ok)
+        for m in range(26):
+            if not ok[m]:
+                continue
+            u = v + off[m]  # u -> v is move rev[m], from u's level
+            hu = hv + mcost[vk + moves[m, 2], rev[m]]
+            if hu < h[u]:
+                h[u] = hu
+                fbits[0] = hu + support(dual, vi + moves[m, 0] - si, vj + moves[m, 1] - sj,
+                                        vk + moves[m, 2] - sk)
+                _push(hp, n, ibits[0], u)
+                n += 1
+    ctr[0] = n
+    bound[0] = np.inf
+    return True
 
 
 @njit(cache=True)
@@ -160,11 +256,39 @@ def turn_table(edge_cost, e_min: float, res: float) -> np.ndarray:
     return t
 
 
-def search(grid, s, t, mcost, turn, dual, max_expansions, time_limit_s):
+#: how far past the start's cost the backward search goes (a fraction of it): the forward
+#: search, which pays corners on top, mostly looks at cells within that cost
+SLACK = 0.5
+
+
+def heuristic_table(grid, s, t, mcost, dual, slack=None) -> CostToGo:
+    """The backward search of :func:`cost_to_go` from flat cell t towards s (``slack``:
+    default :data:`SLACK`)."""
+    slack = SLACK if slack is None else slack
+    h = np.full(grid.occ.size, np.inf)
+    closed = np.zeros(grid.occ.size, np.uint8)
+    h[t] = 0.0
+    hp = np.empty(2 << 16, np.int64)
+    ctr = np.array([0, -1], np.int64)
+    bound = np.zeros(1)
+    while not cost_to_go(grid.view(), mcost, REVERSE, dual, s, t, h, closed, hp, ctr, bound, slack):
+        hp = np.concatenate([hp, np.empty_like(hp)])
+    return CostToGo(h, closed, float(bound[0]), dual, int(s))
+
+
+def search(grid, s, t, mcost, turn, dual, max_expansions, time_limit_s, info=None):
     """A* over (cell, incoming move) from flat cell s to flat cell t.  Returns (reason or
     None, flat cells or None, cost in cells (nan when none), expanded, heap peak)."""
     if grid.occ[s] or grid.occ[t]:
         return "start or goal cell is blocked", None, math.nan, 0, 0
+    t_h = time.perf_counter()
+    hc = heuristic_table(grid, s, t, mcost, dual)
+    if info is not None:
+        info["cost_to_go_s"] = time.perf_counter() - t_h
+        info["cost_to_go_closed"] = int(np.count_nonzero(hc.closed))
+    if hc.bound == np.inf and not hc.closed[s]:
+        return "no path: the goal cannot be reached from the start", None, math.nan, 0, 0
+    h0 = float(hc.h[s])
     blk = np.zeros(grid.occ.size, np.int32)
     pool = 1 << 16
     g = np.zeros((pool, NDIR))
@@ -173,8 +297,6 @@ def search(grid, s, t, mcost, turn, dual, max_expansions, time_limit_s):
     blk[s] = 1
     g[1, START] = 0.0
     flag[1, START] = SEEN
-    d0 = np.array(np.unravel_index(t, grid.padded)) - np.array(np.unravel_index(s, grid.padded))
-    h0 = float(np.max(dual @ d0, initial=0.0))
     hp = np.empty(2 << 16, np.int64)
     hp[0] = heap_key(h0, h0)
     hp[1] = s * NDIR + START
@@ -182,11 +304,11 @@ def search(grid, s, t, mcost, turn, dual, max_expansions, time_limit_s):
     view = grid.view()
     off_diag = turn[:26] + np.diag(np.full(26, np.inf))
     tmin = np.ascontiguousarray(off_diag.min(axis=1))
-    t0 = time.perf_counter()
+    t0 = t_h  # the time limit counts the backward search too
     tick = progress.Ticker("astar")
     while True:
         budget = min(CHUNK, max_expansions - int(ctr[1]))
-        status = heading_kernel(view, mcost, turn, tmin, dual, blk, g, par, flag, hp, ctr, t, budget)
+        status = heading_kernel(view, mcost, turn, tmin, hc, blk, g, par, flag, hp, ctr, t, budget)
         expanded = int(ctr[1])
         if status == FOUND:
             cells = trace_states(blk, par, grid.offsets, s, int(ctr[4]), expanded + 1)

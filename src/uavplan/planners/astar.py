@@ -412,12 +412,12 @@ def _search_with_turns(grid, s, t, move_cost, e_min, dual, problem, params, budg
 
     if params["allow_corner_cutting"]:
         raise InputError("astar: allow_corner_cutting is not available with turn_cost (set turn_cost=False)")
-    check_budget(grid.occ.size, 4, budget, f"search index at {grid.res:g} m")
+    check_budget(grid.occ.size, 13, budget, f"search index at {grid.res:g} m")
     t0 = time.perf_counter()
     turn = _heading.turn_table(problem.edge_cost, e_min, grid.res)
     extra["turn_table_s"] = time.perf_counter() - t0  # once per vehicle and process (cached)
     why, flat, cost, expanded, peak = _heading.search(grid, grid.flat(s), grid.flat(t), move_cost, turn, dual,
-                                                      params["max_expansions"], params["time_limit_s"])
+                                                      params["max_expansions"], params["time_limit_s"], extra)
     extra["turn_cost"] = True
     return why, None if flat is None else grid.unflat(flat), cost, expanded, peak
 
