@@ -5,20 +5,29 @@ jerk), so a route's energy has a term per corner that a cost per move cannot see
 ``Problem.edge_cost.turn_energy`` (the energy a corner between two directions adds,
 :func:`uavplan.flight.energy.corner_energy`), the search's state is the cell and the move
 that entered it (27 per cell: 26 moves and "none" at the start), and a move costs its
-energy plus the corner's from the incoming move.  Corner costs are >= 0 and the heuristic
-is the dual support of :mod:`.astar` (a lower bound of the moves' cost to the goal) plus,
-when the goal does not lie straight ahead along the incoming move m, the cheapest corner
-out of m, ``tmin[m]`` (some later move differs from m, and the first that does pays a
-corner from m).  Both parts are lower bounds, and the sum stays consistent: along move m'
-from (u, d) the dual part drops by at most the move's cost; the corner part drops by at
-most ``tmin[d] <= turn[d, m']`` when m' != d, and not at all when m' = d (a goal not
-straight ahead along d is still not straight ahead one step further).  So the first goal
-state popped is optimal on this cost (tested against a brute-force Dijkstra over the same
-states).
+energy plus the corner's from the incoming move.  Corner costs are >= 0.
 
-Memory: a per-cell int32 index (4 B/cell, the only array of the grid's size) into a pool of
+The heuristic of state (v, m) is ``H(v)``, a lower bound of the cost of the moves alone
+from v to the goal, plus, when the goal does not lie straight ahead along m, the cheapest
+corner out of m, ``tmin[m]`` (some later move differs from m, and the first that does pays
+a corner from m).  ``H`` comes from a backward A* over the cells and moves without
+corners (:func:`cost_to_go`, a relaxation of this graph): exact where it closed a cell,
+``bound - support(dual, v - start)`` (and at least the dual support to the goal) where it
+did not, inf where the goal cannot be reached (those cells are never entered).  ``H`` is
+consistent on the moves; the corner part drops along move m' from (u, d) by at most
+``tmin[d] <= turn[d, m']`` when m' != d, and not at all when m' = d (a goal not straight
+ahead along d is still not straight ahead one step further).  So the sum is consistent and
+the first goal state popped is optimal on this cost (tested against a brute-force
+Dijkstra over the same states).  A state is not expanded, nor pushed, when another state
+of its cell is cheaper by more than the most a different incoming move can save on the
+next corner (:func:`dominance`); that prunes no cheapest path.  The dual support alone (what the moves-only search uses)
+sees neither obstacles nor the wind's height profile: on the walls family the search
+expanded 4.3 M states with it, 1.3 M with ``H``.
+
+Memory: a per-cell int32 index (4 B/cell) into a pool of
 27-state blocks (g, parent, flags) allocated for the cells the search reaches, grown on
-demand; so the search needs memory for what it touches, not 27 times the grid.
+demand, and ``H`` with its closed flags (9 B/cell); so the search needs memory for what
+it touches, not 27 times the grid.
 """
 
 from __future__ import annotations
@@ -54,13 +63,15 @@ class CostToGo(NamedTuple):
 
 
 @njit(cache=True)
-def heading_kernel(grid, mcost, turn, tmin, hc, blk, g, par, flag, hp, ctr, goal, budget):
+def heading_kernel(grid, mcost, turn, tmin, dom, hc, blk, g, par, flag, hp, ctr, goal, budget):
     """Expand up to ``budget`` states (cell * 27 + incoming move) towards flat cell ``goal``.
     ``mcost`` (padded levels, 26): move costs; ``turn`` (27, 26): corner cost from incoming
     move d to move m (row START: 0); ``tmin[m]``: the cheapest corner out of move m;
-    ``hy``: the heuristic's dual vertices.  ``blk[cell]``
+    ``dom[e, d]``: a state (cell, e) of cost g' makes (cell, d) of cost g useless when
+    g' + dom[e, d] < g (:func:`dominance`); ``hc``: the heuristic (:class:`CostToGo`).  ``blk[cell]``
     is the cell's block in the pool ``g``/``par``/``flag`` (27 columns; 0: none yet).
-    ``ctr``: [heap size, expanded, heap peak, blocks used, goal state]."""
+    ``ctr``: [heap size, expanded (popped), heap peak, blocks used, goal state, popped but
+    dominated]."""
     PY, PZ, off, moves = grid.PY, grid.PZ, grid.off, grid.moves
     gi = goal // (PY * PZ)
     gj = (goal // PZ) % PY
@@ -99,10 +110,20 @@ def heading_kernel(grid, mcost, turn, tmin, hc, blk, g, par, flag, hp, ctr, goal
             ctr[4] = u
             status = FOUND
             break
+        gu = g[b, d]
+        dominated = False
+        # another state of this cell that does better whatever comes next (it may have been
+        # reached since this state's entry was pushed)
+        for e in range(NDIR):
+            if e != d and flag[b, e] != 0 and g[b, e] + dom[e, d] < gu:
+                dominated = True
+                break
+        if dominated:
+            ctr[5] += 1
+            continue
         ui = cu // (PY * PZ)
         uj = (cu // PZ) % PY
         uk = cu % PZ
-        gu = g[b, d]
         allowed_moves(grid, cu, ok)
         for m in range(26):
             if not ok[m]:
@@ -120,6 +141,13 @@ def heading_kernel(grid, mcost, turn, tmin, hc, blk, g, par, flag, hp, ctr, goal
                 continue
             gv = gu + mcost[uk, m] + turn[d, m]
             if (fv & SEEN) and gv >= g[bv, m]:
+                continue
+            beaten = False
+            for e in range(NDIR):  # as at the pop (below): not worth a heap entry
+                if e != m and flag[bv, e] != 0 and g[bv, e] + dom[e, m] < gv:
+                    beaten = True
+                    break
+            if beaten:
                 continue
             g[bv, m] = gv
             flag[bv, m] = SEEN
@@ -163,7 +191,8 @@ def cost_to_go(grid, mcost, rev, dual, start, goal, h, closed, hp, ctr, bound, s
     v are the reverses of the moves into v.  Keys are the bits of f = g + support (a
     non-negative float64 orders like its bit pattern read as int64): an exact order, and
     an entry whose key is no longer its cell's is stale.  The caller fills ``h`` with inf
-    but ``h[goal] = 0`` and ``closed`` with 0; ``ctr``: [heap size, phase (-1: not started, 0: until the start is closed, 1: on to the bound)].
+    but ``h[goal] = 0`` and ``closed`` with 0; ``ctr``: [heap size, phase (-1: not
+    started, 0: until the start is closed, 1: on to the bound)].
     Returns False when the heap is full (grow it and call again: it goes on where it
     stopped)."""
     PY, PZ, off, moves = grid.PY, grid.PZ, grid.off, grid.moves
@@ -239,6 +268,16 @@ def trace_states(blk, par, off, start, goal_state, max_len):
     return out[:n][::-1].copy()
 
 
+def dominance(turn: np.ndarray) -> np.ndarray:
+    """(27, 27) ``dom[e, d] = max over next moves x of turn[e, x] - turn[d, x]``: whatever
+    move x leaves a cell next, arriving by e costs at most ``dom[e, d]`` more in corners
+    than arriving by d.  So a state (cell, d) whose cost exceeds that of (cell, e) by more
+    than ``dom[e, d]`` lies on no cheapest path that (cell, e) does not beat: it need not
+    be expanded (the search stays exact).  Strictly more: two states cannot rule each
+    other out, as ``dom[e, d] + dom[d, e] >= turn[e, d] + turn[d, e] >= 0``."""
+    return np.ascontiguousarray((turn[:, None, :] - turn[None, :, :]).max(axis=2))
+
+
 def turn_table(edge_cost, e_min: float, res: float) -> np.ndarray:
     """(27, 26) corner costs in the move costs' units (``e_min * res``): ``turn_energy`` of
     incoming move d then move m; 0 for going straight on and from the start."""
@@ -300,16 +339,19 @@ def search(grid, s, t, mcost, turn, dual, max_expansions, time_limit_s, info=Non
     hp = np.empty(2 << 16, np.int64)
     hp[0] = heap_key(h0, h0)
     hp[1] = s * NDIR + START
-    ctr = np.array([1, 0, 1, 2, -1], np.int64)
+    ctr = np.array([1, 0, 1, 2, -1, 0], np.int64)
     view = grid.view()
     off_diag = turn[:26] + np.diag(np.full(26, np.inf))
     tmin = np.ascontiguousarray(off_diag.min(axis=1))
+    dom = dominance(turn)
     t0 = t_h  # the time limit counts the backward search too
     tick = progress.Ticker("astar")
     while True:
         budget = min(CHUNK, max_expansions - int(ctr[1]))
-        status = heading_kernel(view, mcost, turn, tmin, hc, blk, g, par, flag, hp, ctr, t, budget)
+        status = heading_kernel(view, mcost, turn, tmin, dom, hc, blk, g, par, flag, hp, ctr, t, budget)
         expanded = int(ctr[1])
+        if info is not None:
+            info["states_dominated"] = int(ctr[5])
         if status == FOUND:
             cells = trace_states(blk, par, grid.offsets, s, int(ctr[4]), expanded + 1)
             return None, cells, float(g[blk[t], int(ctr[4]) % NDIR]), expanded, int(ctr[2])
