@@ -155,7 +155,7 @@ def main():
                     "the paper family is --cities); 0: none")
     ap.add_argument("--energy-res", type=float, default=4.0,
                     help="grid cell (m) of the energy search (the shortest anchor stays at 2 m); with corner "
-                         "costs a 2 m search takes 15-60+ s on a paper city")
+                         "costs the 4 m search takes about 0.5-2 s of CPU on a paper city (bench_energy_search.py)")
     ap.add_argument("--no-turn-cost", action="store_true", help="energy search without corner costs (moves only)")
     ap.add_argument("--conditions", default="still,head,cross,tail",
                     help="comma-separated subset of still,head,cross,tail (a still-air run is a quarter of the time)")

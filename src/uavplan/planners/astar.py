@@ -349,7 +349,7 @@ PARAMS = [
     Param("turn_cost", False, bool,
           doc="cost='energy': also charge every corner what flying it costs (the trajectory layer slows "
               "down for it and speeds up again; Problem.edge_cost.turn_energy), searching over (cell, "
-              "incoming move): exact, but 10-100x the expansions (use resolution=4 on a paper city); "
+              "incoming move): exact, but more expansions (use energy_resolution=4 on a paper city); "
               "off: moves only"),
     Param("energy_resolution", 0.0, float, 0.0, None,
           doc="cost='energy': cell size (m) of the energy search alone (0 = resolution); a coarser grid "
