@@ -349,7 +349,7 @@ PARAMS = [
     Param("turn_cost", False, bool,
           doc="cost='energy': also charge every corner what flying it costs (the trajectory layer slows "
               "down for it and speeds up again; Problem.edge_cost.turn_energy), searching over (cell, "
-              "incoming move): exact, but 10-100x the expansions (use resolution=4 on a paper city); "
+              "incoming move): exact, but more expansions (use energy_resolution=4 on a paper city); "
               "off: moves only"),
     Param("energy_resolution", 0.0, float, 0.0, None,
           doc="cost='energy': cell size (m) of the energy search alone (0 = resolution); a coarser grid "
@@ -412,12 +412,12 @@ def _search_with_turns(grid, s, t, move_cost, e_min, dual, problem, params, budg
 
     if params["allow_corner_cutting"]:
         raise InputError("astar: allow_corner_cutting is not available with turn_cost (set turn_cost=False)")
-    check_budget(grid.occ.size, 4, budget, f"search index at {grid.res:g} m")
+    check_budget(grid.occ.size, 13, budget, f"search index at {grid.res:g} m")
     t0 = time.perf_counter()
     turn = _heading.turn_table(problem.edge_cost, e_min, grid.res)
     extra["turn_table_s"] = time.perf_counter() - t0  # once per vehicle and process (cached)
     why, flat, cost, expanded, peak = _heading.search(grid, grid.flat(s), grid.flat(t), move_cost, turn, dual,
-                                                      params["max_expansions"], params["time_limit_s"])
+                                                      params["max_expansions"], params["time_limit_s"], extra)
     extra["turn_cost"] = True
     return why, None if flat is None else grid.unflat(flat), cost, expanded, peak
 
