@@ -47,6 +47,8 @@ N_DIRECTIONS = 12
 STILL_MS = 0.3
 #: a sensed mover's heading rate is estimated from its heading changes over the last TURN_WINDOW_S
 TURN_WINDOW_S = 2.0
+#: spacing of the path points tried as a visible target (see DWA.visible_target)
+VISIBLE_STEP_M = 2.0
 
 
 class DWA:
@@ -63,6 +65,9 @@ class DWA:
 
     def set_path(self, path) -> None:
         self.tracker = PathTracker(path, self.veh)
+        self._s_seen = 0.0  # arc length of the last target (see visible_target)
+        # (the path's tracker, the cost to go: straight to the last target, then along the path)
+        self.progress = (None, np.inf)
 
     def add_obstacles(self, obstacles) -> None:
         self.map.add(obstacles)
@@ -184,17 +189,18 @@ class DWA:
         s_now, _ = tr.project(p)
         T = self.tk[-1]
         reach = veh.max_speed_ms * T
+        B = self.map.near(p, reach + self.ctx.sensor_range_m * 0.25 + 10.0)
+        target, at_end = self.visible_target(p, s_now, reach, B)
+        self.progress = (tr, tr.length - self._s_seen + float(np.linalg.norm(target - p)))
         remaining = tr.length - s_now
-        target = tr.point(s_now + max(reach, 5.0)) if remaining > reach else self.ctx.goal
         to_t = target - p
         psi_goal = float(np.arctan2(to_t[1], to_t[0]))
         to_goal = float(np.linalg.norm(self.ctx.goal - p))
         s_cap = tr.speed_limit(s_now, to_goal)
         if remaining <= reach:
             s_cap = min(s_cap, np.sqrt(2 * tr.a_brake * max(to_goal - 0.5, 0.0)))
-        s_cap = min(s_cap, self._approach_cap(p, obs.v, target, remaining <= reach))
+        s_cap = min(s_cap, self._approach_cap(p, obs.v, target, at_end))
         v0 = np.asarray(obs.v, float)
-        B = self.map.near(p, reach + self.ctx.sensor_range_m * 0.25 + 10.0)
         # already within the margin (a mover came close, or the dynamics carried the UAV in):
         # roll-outs that get no closer than it is now stay admissible.  Without this nothing is
         # admissible, the fallback below picks the slowest, and the UAV stops by a wall for good.
@@ -228,6 +234,36 @@ class DWA:
         v_next = self.velocities(v0, s0, psi[j:j + 1], S[j:j + 1], W[j:j + 1], Z[j:j + 1], line[j:j + 1],
                                  [self.ctx.dt])[0, 0]
         return limit_velocity(v_next, veh), bool(ok.any())
+
+    def visible_target(self, p: np.ndarray, s_now: float, reach: float, B: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The point the roll-outs are scored toward: ``reach`` along the path ahead of the
+        UAV's projection (the goal once the path's end is within reach), unless the straight
+        line to it crosses a known obstacle; then the farthest point of the path, from the last
+        target on, that the UAV can see (``VISIBLE_STEP_M`` apart; boxes grown by the UAV's
+        radius and ``margin_m``, less where the UAV is closer than that already).  Seen from the
+        wrong side of a wall the path's projection runs on along the wall, and the target with
+        it: the score's straight-line closeness then pulled the UAV along the wall, away from
+        the gap the path takes (MovingCity walls 0, 50 movers: a mover pushed the UAV off the
+        gap's approach and it flew 400 m along the wall).  Returns the target and whether it is
+        the goal."""
+        tr, goal = self.tracker, self.ctx.goal
+        s_far = s_now + max(reach, 5.0)
+        far = tr.point(s_far) if tr.length - s_now > reach else goal
+        g = min(self.veh.radius_m + self.params["margin_m"],
+                0.9 * float(self.map.static_clearance(p[None, :], B)[0]))
+        Bg = np.hstack([B[:, :3] - g, B[:, 3:] + g]) if len(B) else B
+        if _sees(p, far[None, :], Bg)[0]:
+            self._s_seen = min(s_far, tr.length)
+            return far, tr.length - s_now <= reach
+        s_lo = min(self._s_seen, s_now)
+        S = np.arange(min(s_far, tr.length), s_lo - 1e-9, -VISIBLE_STEP_M)
+        if len(S) == 0 or S[-1] > s_lo + 1e-9:
+            S = np.append(S, s_lo)
+        Q = np.array([tr.point(x) for x in S])
+        seen = np.nonzero(_sees(p, Q, Bg))[0]
+        k = int(seen[0]) if len(seen) else len(S) - 1  # none seen: the last target (seen a step ago)
+        self._s_seen = float(S[k])
+        return Q[k], False
 
     def turn_rates(self, obs) -> np.ndarray:
         """Each sensed mover's heading rate (rad/s), from the changes of its horizontal heading
@@ -296,6 +332,28 @@ class DWA:
         if rest > 0 and sp > 1e-9:
             v1 = v1 * max(sp - rest, 0.0) / sp
         return limit_velocity(v1, veh)
+
+
+def _sees(p: np.ndarray, Q: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Whether the segments from ``p`` to each point of ``Q`` (K, 3) miss every box of ``B``
+    (slab test)."""
+    if len(B) == 0:
+        return np.ones(len(Q), bool)
+    D = Q - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / D[:, None, :]
+        t0 = (B[None, :, :3] - p) * inv
+        t1 = (B[None, :, 3:] - p) * inv
+    lo_t = np.minimum(t0, t1)
+    hi_t = np.maximum(t0, t1)
+    # a zero component: inside the slab for every t (nan from 0 * inf) or never (inf)
+    inside = (B[None, :, :3] <= p) & (p <= B[None, :, 3:])
+    flat = D[:, None, :] == 0
+    lo_t = np.where(flat, np.where(inside, -np.inf, np.inf), lo_t)
+    hi_t = np.where(flat, np.where(inside, np.inf, -np.inf), hi_t)
+    enter = np.maximum(lo_t.max(axis=2), 0.0)
+    leave = np.minimum(hi_t.min(axis=2), 1.0)
+    return ~np.any(enter <= leave, axis=1)
 
 
 def _wrap(a: float) -> float:

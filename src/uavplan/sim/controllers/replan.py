@@ -44,6 +44,12 @@ PARAMS = DWA_PARAMS + [
           "stretch, planning only in a window round it (see uavplan.sim.controllers.replanner)"),
     Param("repair_margin_m", 40.0, float, 5.0, 1000.0, doc="the repair window: the blocked stretch's box grown by this"),
     Param("time_limit_s", 0.25, float, 0.01, 60.0, doc="drrt_plus's search time limit per replan"),
+    Param("progress_s", 10.0, float, 1.0, 600.0, doc="replan from the current state when the cost to go "
+          "(path left after the UAV's projection plus its distance from it) has not fallen by progress_m "
+          "in this long"),
+    Param("progress_m", 2.0, float, 0.1, 100.0, doc="the fall of the cost to go that counts as progress"),
+    Param("max_progress_replans", 3, int, 0, 1000, doc="at most this many progress replans in a row without "
+          "progress between them (then none until the UAV progresses again)"),
     Param("anchor_front_door", False, bool, doc="benchmark anchor: after each replan (outside its timing) "
           "also plan the same request from scratch through uavplan.plan and log that latency "
           "(front_door_ms, front_door_cpu_ms); the flight does not use it"),
@@ -65,6 +71,12 @@ class Replan:
         self.check_world = ctx.world
         self.last_mover_replan = -np.inf
         self.count = 0
+        # progress watch: the best cost to go on the current path, when it last fell by
+        # progress_m, and the progress replans since then
+        self.best_to_go = np.inf
+        self.t_progress = 0.0
+        self.n_progress = 0
+        self.path_id = None
 
     def _blocked_by_movers(self, obs, ahead: np.ndarray):
         """Boxes swept by sensed movers that come too close to the UAV's predicted progress."""
@@ -93,12 +105,36 @@ class Replan:
                 boxes.append(Box(lo, hi))
         return boxes
 
-    def _replan(self, obs, temp: list, reason: str):
+    def _watch_progress(self, t: float) -> bool:
+        """Whether the UAV has made no progress for ``progress_s``: the DWA's cost to go on the
+        current path (straight to its visible target, then along the path: the length of a
+        free way to the goal, which wandering off the path does not shorten) has not fallen by
+        ``progress_m`` since the last fall (or since the path last changed: a new path restarts
+        the best value, not the clock).  A DWA can fly on without getting closer (along a wall,
+        the path's gap on the other side, nothing blocking the path ahead), which no other
+        trigger sees.  At most ``max_progress_replans`` in a row without progress between them,
+        one per ``progress_s``: it cannot replan forever."""
+        prm = self.params
+        tracker, to_go = self.dwa.progress
+        if tracker is not self.dwa.tracker:
+            return False  # a new path the DWA has not flown a step on yet
+        if self.path_id is not tracker:
+            self.path_id, self.best_to_go = tracker, to_go
+        if to_go < self.best_to_go - prm["progress_m"]:
+            self.best_to_go, self.t_progress, self.n_progress = to_go, t, 0
+            return False
+        if t - self.t_progress < prm["progress_s"] or self.n_progress >= prm["max_progress_replans"]:
+            return False
+        self.t_progress = t
+        self.n_progress += 1
+        return True
+
+    def _replan(self, obs, temp: list, reason: str, repair: bool = True):
         t0, c0 = time.perf_counter(), time.thread_time()
         self.planner.add_popups(self.pending)
         self.pending = []
         tr = self.dwa.tracker
-        remaining = tr.remaining(tr.project(obs.p)[0]) if self.params["repair"] else None
+        remaining = tr.remaining(tr.project(obs.p)[0]) if self.params["repair"] and repair else None
         path, info = self.planner.replan(obs.p, self.ctx.goal, remaining, temp, self.count)
         ok = path is not None or info["kind"] == "kept"
         if path is not None:
@@ -127,6 +163,11 @@ class Replan:
             self.check_world = self.check_world.replace(
                 obstacles=list(self.check_world.obstacles) + grown)
         tr = self.dwa.tracker
+        if self._watch_progress(obs.t):
+            # from the current state to the goal in the known world: the path ahead is free (or
+            # another trigger would have fired), so a repair would keep it
+            self._replan(obs, [], f"no progress along the path for {self.params['progress_s']:g} s", repair=False)
+            tr = self.dwa.tracker
         s, _ = tr.project(obs.p)
         ahead = _cut(tr.remaining(s), self.params["check_ahead_m"])
         if obs.new_popups or len(obs.known_popups):

@@ -1,0 +1,129 @@
+"""The closed loop's stalls (issue 16): the DWA's target behind a wall, and the ``replan``
+controller's progress watch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavplan.flight.vehicle import load_vehicle
+from uavplan.sim import Scenario, simulate
+from uavplan.sim.controllers.base import Context, Observation
+from uavplan.sim.controllers.dwa import DWA, PARAMS
+from uavplan.sim.controllers.tracking import limit_velocity
+from uavplan.world import Box, World
+
+NO_MOVERS = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool), [])
+
+
+def test_dwa_takes_the_walls_gap_instead_of_following_the_wall():
+    """Regression (MovingCity walls 0, 50 movers, replan): a mover pushed the UAV south, off the
+    approach to the gap the path turns through; from the wrong side of the wall the path's
+    projection ran on along the wall, the DWA's target (30 m along the path, behind the wall)
+    with it, and the UAV followed the wall 400 m west until stopped as stalled.  The state at
+    36 s of that flight, replayed with the simulator's vehicle limits on that wall alone, no
+    movers (the old code: 130 m west along the wall in 20 s, never north of it)."""
+    veh = load_vehicle()
+    boxes = [Box((0, 113.79, 0), (421.61, 117.79, 100)), Box((435.25, 113.79, 0), (500, 117.79, 100))]
+    w = World((0, 0, 0), (500, 500, 100), boxes)
+    path = np.array([[433.9, 105.7, 31.7], [432.8, 109.5, 35.6], [416.9, 128.1, 35.4], [286.3, 218.1, 16.6]])
+    dt = 0.1
+    dwa = DWA(Context(w, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS})
+    p, v = np.array([428.3, 99.5, 38.3]), np.array([-4.5, -0.53, 1.65])
+    gaps, ys = [], []
+    for k in range(200):
+        obs = Observation(k * dt, p.copy(), v.copy(), *NO_MOVERS)
+        dv = limit_velocity(dwa.command(obs), veh) - v
+        dv *= min(1.0, veh.max_accel_ms2 * dt / max(float(np.linalg.norm(dv)), 1e-12))
+        p, v = p + (v + 0.5 * dv) * dt, v + dv
+        gaps.append(min(float(np.linalg.norm(p - np.clip(p, b.lo, b.hi))) for b in boxes) - veh.radius_m)
+        ys.append(p[1])
+    assert min(gaps) > 0.0, min(gaps)
+    assert max(ys) > 117.79 + 5.0, max(ys)  # through the gap, north of the wall
+    # and on along the path: within a few metres of its last leg
+    a, b = path[2], path[3]
+    f = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    assert np.linalg.norm(p - (a + f * (b - a))) < 5.0
+
+
+def _blocked_plan_scenario(enclose_goal: bool = False):
+    """A static plan straight through a building the map has (no pop-ups, no movers): nothing
+    blocks the path ahead but the known map, which the replanning triggers do not watch (a plan
+    is free of it by construction), so the DWA stops in front of the building."""
+    obstacles = [Box((90, 0, 0), (110, 70, 60))]
+    goal = np.array([180.0, 50, 10])
+    if enclose_goal:  # a closed hollow box round the goal: no way in
+        lo, hi = goal - 8.0, goal + 8.0
+        lo[2], t = 1.0, 1.0
+        obstacles += [Box(lo, (hi[0], hi[1], lo[2] + t)), Box((lo[0], lo[1], hi[2] - t), hi),
+                      Box(lo, (lo[0] + t, hi[1], hi[2])), Box((hi[0] - t, lo[1], lo[2]), hi),
+                      Box(lo, (hi[0], lo[1] + t, hi[2])), Box((lo[0], hi[1] - t, lo[2]), hi)]
+    w = World((0, 0, 0), (200, 100, 60), obstacles)
+    sc = Scenario(w, np.array([20.0, 50, 10]), goal, load_vehicle(), [], [])
+    return sc, np.array([sc.start, goal])
+
+
+def test_replan_replans_when_the_uav_makes_no_progress():
+    """The progress watch: the DWA waits in front of the building (the old code until the time
+    limit); after ``progress_s`` without progress, the controller plans from where the UAV is,
+    round the building, and the flight reaches the goal.  The event says why."""
+    sc, path = _blocked_plan_scenario()
+    sc.max_time_s = 90.0
+    r = simulate(sc, "replan", path=path, ref_time_s=20.0, plan_time_s=20.0, stall_s=30.0)
+    assert r.success, r.message
+    assert r.metrics["collisions"] == 0
+    why = [e for e in r.events if e["type"] == "replan" and e["reason"].startswith("no progress")]
+    assert why and why[0]["success"] and why[0]["kind"] in ("full", "front door")
+    assert why[0]["t"] >= 10.0  # not before progress_s
+
+
+def test_progress_replans_are_bounded_when_no_path_exists():
+    """The goal sealed in a closed box: every progress replan fails; there are at most
+    ``max_progress_replans`` of them in a row (the UAV makes no progress between them), not one
+    per ``progress_s`` for the whole flight."""
+    sc, path = _blocked_plan_scenario(enclose_goal=True)
+    sc.max_time_s = 75.0
+    r = simulate(sc, "replan", path=path, ref_time_s=20.0, plan_time_s=20.0,
+                 params={"progress_s": 5.0, "max_progress_replans": 2})
+    assert not r.success
+    prog = [e for e in r.events if e["type"] == "replan" and e["reason"].startswith("no progress")]
+    assert 1 <= len(prog) <= 2, [(e["t"], e["kind"]) for e in prog]
+    assert all(not e["success"] for e in prog)
+    assert r.metrics["collisions"] == 0
+
+
+def test_dwa_goes_round_a_pop_up_instead_of_hovering_in_front_of_it():
+    """Regression (MovingCity paper city 1, 20 movers, 3 pop-ups, replan): the repaired path
+    goes round the west end of a sensed pop-up wall; the UAV, east of the path, took a target
+    30 m along it, behind the wall, and hovered in front of the wall among the movers until
+    stopped as stalled.  The state at 62 s with that path, replayed in that scenario (its
+    buildings, movers and pop-ups, sensed as the simulator senses them) with the simulator's
+    vehicle limits and its exact accounting (the old code: within 4 m of where it was for 25 s)."""
+    from uavplan.sim.accounting import Accountant, obstacle_boxes
+    from uavplan.sim.generator import generate_scenario
+    from uavplan.sim.movers import MoverSet
+    from uavplan.sim.simulator import _sense
+    from uavplan.world.families import family_world
+
+    sc = generate_scenario(family_world("paper", 1), movers=20, speed=4.0, popups=3, seed=0)
+    veh = sc.vehicle
+    path = np.array([[299.97, 262.23, 45.07], [296.17, 266.36, 45.17], [292.18, 275.74, 45.37], [291.52, 286.26, 45.56],
+                     [291.24, 290.18, 45.63], [291.46, 292.76, 45.68], [292.59, 296.47, 45.75], [294.62, 299.78, 45.83],
+                     [296.47, 302.06, 45.88], [298.2, 303.88, 45.93], [300.2, 305.4, 45.97], [395.4, 365.51, 48.05]])
+    dt = 0.1
+    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS})
+    ms = MoverSet(sc.movers)
+    acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
+    known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])
+    t, p, v = 62.0, np.array([299.61, 279.86, 46.17]), np.array([1.96, -0.3, -0.01])
+    ys = []
+    for k in range(250):
+        obs = _sense(sc, ms, known, t, p, boxes)
+        obs.v = v.copy()
+        dv = limit_velocity(dwa.command(obs), veh) - v
+        dv *= min(1.0, veh.max_accel_ms2 * dt / max(float(np.linalg.norm(dv)), 1e-12))
+        p1 = p + (v + 0.5 * dv) * dt
+        acc.step(t, t + dt, p, p1)
+        t, p, v = t + dt, p1, v + dv
+        ys.append(p[1])
+    assert acc.collisions == 0, acc.collisions
+    assert max(ys) > 320.0, max(ys)  # past the wall (y 286.5-289.5), on along the path
