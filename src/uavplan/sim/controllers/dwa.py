@@ -252,7 +252,7 @@ class DWA:
         g = min(self.veh.radius_m + self.params["margin_m"],
                 0.9 * float(self.map.static_clearance(p[None, :], B)[0]))
         Bg = np.hstack([B[:, :3] - g, B[:, 3:] + g]) if len(B) else B
-        if _sees(p, far[None, :], Bg)[0]:
+        if self._sees(p, far[None, :], Bg)[0]:
             self._s_seen = min(s_far, tr.length)
             return far, tr.length - s_now <= reach
         s_lo = min(self._s_seen, s_now)
@@ -260,10 +260,16 @@ class DWA:
         if len(S) == 0 or S[-1] > s_lo + 1e-9:
             S = np.append(S, s_lo)
         Q = np.array([tr.point(x) for x in S])
-        seen = np.nonzero(_sees(p, Q, Bg))[0]
+        seen = np.nonzero(self._sees(p, Q, Bg))[0]
         k = int(seen[0]) if len(seen) else len(S) - 1  # none seen: the last target (seen a step ago)
         self._s_seen = float(S[k])
         return Q[k], False
+
+    def _sees(self, p: np.ndarray, Q: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Whether the segments from ``p`` to each point of ``Q`` (K, 3) miss every box of ``B``."""
+        D = Q - p
+        free = ray_free_distance(np.broadcast_to(p, Q.shape), D, B, self.map.lo, self.map.hi)
+        return free >= np.linalg.norm(D, axis=1)
 
     def turn_rates(self, obs) -> np.ndarray:
         """Each sensed mover's heading rate (rad/s), from the changes of its horizontal heading
@@ -332,28 +338,6 @@ class DWA:
         if rest > 0 and sp > 1e-9:
             v1 = v1 * max(sp - rest, 0.0) / sp
         return limit_velocity(v1, veh)
-
-
-def _sees(p: np.ndarray, Q: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Whether the segments from ``p`` to each point of ``Q`` (K, 3) miss every box of ``B``
-    (slab test)."""
-    if len(B) == 0:
-        return np.ones(len(Q), bool)
-    D = Q - p
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / D[:, None, :]
-        t0 = (B[None, :, :3] - p) * inv
-        t1 = (B[None, :, 3:] - p) * inv
-    lo_t = np.minimum(t0, t1)
-    hi_t = np.maximum(t0, t1)
-    # a zero component: inside the slab for every t (nan from 0 * inf) or never (inf)
-    inside = (B[None, :, :3] <= p) & (p <= B[None, :, 3:])
-    flat = D[:, None, :] == 0
-    lo_t = np.where(flat, np.where(inside, -np.inf, np.inf), lo_t)
-    hi_t = np.where(flat, np.where(inside, np.inf, -np.inf), hi_t)
-    enter = np.maximum(lo_t.max(axis=2), 0.0)
-    leave = np.minimum(hi_t.min(axis=2), 1.0)
-    return ~np.any(enter <= leave, axis=1)
 
 
 def _wrap(a: float) -> float:
