@@ -93,6 +93,7 @@ def run_one(job):
                     "plan_ms": plan_ms, "plan_cpu_ms": plan_cpu_ms,
                     "latencies_ms": [e["latency_ms"] for e in ev], "cpu_ms": [e["cpu_ms"] for e in ev],
                     "kinds": [e.get("kind") for e in ev],
+                    "progress_replans": sum(e["reason"].startswith("no progress") for e in ev),
                     "front_door_ms": [e["front_door_ms"] for e in ev if "front_door_ms" in e],
                     "front_door_cpu_ms": [e["front_door_cpu_ms"] for e in ev if "front_door_cpu_ms" in e],
                     "setup_s": setup_s, "message": r.message, **r.metrics})
@@ -180,7 +181,8 @@ def summarise(rows, meta):
           "replanning thread's CPU time, what the latency would be on an unloaded core), from the decision to the new "
           "path installed in the tracker; by kind: `kept` (the path ahead was found free of the grown obstacles), "
           "`repair` (rejoined the remaining path), `full` (to the goal in the known world), `front door` "
-          "(`uavplan.plan`, the last resort). `from scratch` = the same requests planned through `uavplan.plan` right after "
+          "(`uavplan.plan`, the last resort); `progress watch` = how many of them the progress watch made (no progress for "
+          "`progress_s`). `from scratch` = the same requests planned through `uavplan.plan` right after "
           "(not flown). `static plan` = the scenario's static plan from scratch. `follow step` = `follow`'s time per "
           "control step.", "",
           "| movers | pop-ups | replan wall | replan CPU | events by kind | from scratch wall | from scratch CPU | "
@@ -193,7 +195,9 @@ def summarise(rows, meta):
         kinds = Counter(k for r in rs for k in r["kinds"])
         fd = [x for r in rs for x in r["front_door_ms"]]
         fdc = [x for r in rs for x in r["front_door_cpu_ms"]]
-        L.append(f"| {m} | {p} | {_trio(lat)} | {_trio(cpu)} | {', '.join(f'{k} {v}' for k, v in kinds.most_common())} | "
+        prog = [r["progress_replans"] for r in rs if "progress_replans" in r]  # (runs before the watch: none)
+        by_kind = ', '.join(f'{k} {v}' for k, v in kinds.most_common()) + (f"; progress watch {sum(prog)}" if prog else "")
+        L.append(f"| {m} | {p} | {_trio(lat)} | {_trio(cpu)} | {by_kind} | "
                  f"{_trio(fd)} | {_trio(fdc)} | {_trio([r['plan_ms'] for r in rs])} | "
                  + (f"{' / '.join(f'{np.median([r[k] for r in fs]):.2f}' for k in ('controller_ms_p50', 'controller_ms_p95'))}"
                     " (medians of the runs' p50 / p95) |" if fs else "not flown |"))
