@@ -10,7 +10,8 @@ turning on at its observed heading rate; clearance over each interval between ro
 in closed form) or could not stop before the static map straight ahead of the roll-out's end
 (Fox's admissible velocities; when the UAV is already within ``margin_m``, the margin is what it
 has now, so that it can move off), and maximises ``w_path * path + w_clear * clearance + w_speed
-* speed``: path is closeness of the roll-out's end to where the global path will be, clearance
+* speed``: path is closeness of the roll-out's end to where the global path will be (a point of
+it the UAV can see: :meth:`DWA.visible_target`), clearance
 the smallest predicted clearance (saturating at ``clear_cap_m``, and its static part at the
 target's own clearance), speed the end speed.  The speeds are capped by the path's speed
 profile unless nothing within it is admissible; then the whole window is searched."""

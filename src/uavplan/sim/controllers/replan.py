@@ -10,7 +10,10 @@ Every step the path ahead (``check_ahead_m`` along the current global path) is c
 * against the sensed movers predicted at constant velocity for ``mover_horizon_s``, with the
   UAV predicted along the path at its current speed: when a mover would come within
   ``mover_margin_m``, the replan also avoids the box swept by that mover over the horizon
-  (temporarily: later replans forget it), at most once per ``cooldown_s``.
+  (temporarily: later replans forget it), at most once per ``cooldown_s``;
+* for progress: when the DWA's cost to go (straight to its visible target, then along the path)
+  has not fallen by ``progress_m`` for ``progress_s``, a full replan from the current state
+  (at most ``max_progress_replans`` in a row without progress between them).
 
 The new path replaces the old one in the DWA, which keeps avoiding what the global plan cannot
 (movers it did not predict, the vehicle's dynamics).  Every replan is an event with its
