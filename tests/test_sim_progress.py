@@ -27,7 +27,8 @@ def test_dwa_takes_the_walls_gap_instead_of_following_the_wall():
     w = World((0, 0, 0), (500, 500, 100), boxes)
     path = np.array([[433.9, 105.7, 31.7], [432.8, 109.5, 35.6], [416.9, 128.1, 35.4], [286.3, 218.1, 16.6]])
     dt = 0.1
-    dwa = DWA(Context(w, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS})
+    dwa = DWA(Context(w, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
+              see_target=True)
     p, v = np.array([428.3, 99.5, 38.3]), np.array([-4.5, -0.53, 1.65])
     gaps, ys = [], []
     for k in range(200):
@@ -110,7 +111,8 @@ def test_dwa_goes_round_a_pop_up_instead_of_hovering_in_front_of_it():
                      [291.24, 290.18, 45.63], [291.46, 292.76, 45.68], [292.59, 296.47, 45.75], [294.62, 299.78, 45.83],
                      [296.47, 302.06, 45.88], [298.2, 303.88, 45.93], [300.2, 305.4, 45.97], [395.4, 365.51, 48.05]])
     dt = 0.1
-    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS})
+    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
+              see_target=True)
     ms = MoverSet(sc.movers)
     acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
     known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])

@@ -53,8 +53,9 @@ VISIBLE_STEP_M = 2.0
 
 
 class DWA:
-    def __init__(self, ctx: Context, params: dict, path=None):
+    def __init__(self, ctx: Context, params: dict, path=None, see_target: bool = False):
         self.ctx = ctx
+        self.see_target = see_target  # see visible_target
         self.params = params
         self.veh = ctx.vehicle
         self.map = LocalMap(ctx.world, ctx.vehicle.radius_m)
@@ -246,10 +247,19 @@ class DWA:
         it: the score's straight-line closeness then pulled the UAV along the wall, away from
         the gap the path takes (MovingCity walls 0, 50 movers: a mover pushed the UAV off the
         gap's approach and it flew 400 m along the wall).  Returns the target and whether it is
-        the goal."""
+        the goal.
+
+        Only with ``see_target`` (the ``replan`` controller's DWA, whose path goes round what
+        it has sensed): ``dwa`` alone flies the static plan, which goes through the pop-ups, and
+        with a visible target it stopped in front of them (MovingCity 40-scenario set, 3
+        pop-ups: 19 of 20 flights stalled, against 6 with the look-ahead point, which slides it
+        along the wall and round it); there the look-ahead point is kept."""
         tr, goal = self.tracker, self.ctx.goal
         s_far = s_now + max(reach, 5.0)
         far = tr.point(s_far) if tr.length - s_now > reach else goal
+        if not self.see_target:
+            self._s_seen = min(s_far, tr.length)
+            return far, tr.length - s_now <= reach
         g = min(self.veh.radius_m + self.params["margin_m"],
                 0.9 * float(self.map.static_clearance(p[None, :], B)[0]))
         Bg = np.hstack([B[:, :3] - g, B[:, 3:] + g]) if len(B) else B

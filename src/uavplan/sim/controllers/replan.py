@@ -63,7 +63,7 @@ class Replan:
     def __init__(self, ctx: Context, params: dict):
         self.ctx = ctx
         self.params = params
-        self.dwa = DWA(ctx, {k: params[k] for k in (p.name for p in DWA_PARAMS)})
+        self.dwa = DWA(ctx, {k: params[k] for k in (p.name for p in DWA_PARAMS)}, see_target=True)
         self.events: list = []
         self.clearance = float(ctx.plan_options.get("clearance_m", 0.0) or 0.0)
         # the grown map, compiled models and warm kernels: before take-off, untimed
