@@ -10,7 +10,8 @@ turning on at its observed heading rate; clearance over each interval between ro
 in closed form) or could not stop before the static map straight ahead of the roll-out's end
 (Fox's admissible velocities; when the UAV is already within ``margin_m``, the margin is what it
 has now, so that it can move off), and maximises ``w_path * path + w_clear * clearance + w_speed
-* speed``: path is closeness of the roll-out's end to where the global path will be, clearance
+* speed``: path is closeness of the roll-out's end to where the global path will be (a point of
+it the UAV can see: :meth:`DWA.visible_target`), clearance
 the smallest predicted clearance (saturating at ``clear_cap_m``, and its static part at the
 target's own clearance), speed the end speed.  The speeds are capped by the path's speed
 profile unless nothing within it is admissible; then the whole window is searched."""
@@ -47,11 +48,14 @@ N_DIRECTIONS = 12
 STILL_MS = 0.3
 #: a sensed mover's heading rate is estimated from its heading changes over the last TURN_WINDOW_S
 TURN_WINDOW_S = 2.0
+#: spacing of the path points tried as a visible target (see DWA.visible_target)
+VISIBLE_STEP_M = 2.0
 
 
 class DWA:
-    def __init__(self, ctx: Context, params: dict, path=None):
+    def __init__(self, ctx: Context, params: dict, path=None, see_target: bool = False):
         self.ctx = ctx
+        self.see_target = see_target  # see visible_target
         self.params = params
         self.veh = ctx.vehicle
         self.map = LocalMap(ctx.world, ctx.vehicle.radius_m)
@@ -63,6 +67,9 @@ class DWA:
 
     def set_path(self, path) -> None:
         self.tracker = PathTracker(path, self.veh)
+        self._s_seen = 0.0  # arc length of the last target (see visible_target)
+        # (the path's tracker, the cost to go: straight to the last target, then along the path)
+        self.progress = (None, np.inf)
 
     def add_obstacles(self, obstacles) -> None:
         self.map.add(obstacles)
@@ -184,17 +191,18 @@ class DWA:
         s_now, _ = tr.project(p)
         T = self.tk[-1]
         reach = veh.max_speed_ms * T
+        B = self.map.near(p, reach + self.ctx.sensor_range_m * 0.25 + 10.0)
+        target, at_end = self.visible_target(p, s_now, reach, B)
+        self.progress = (tr, tr.length - self._s_seen + float(np.linalg.norm(target - p)))
         remaining = tr.length - s_now
-        target = tr.point(s_now + max(reach, 5.0)) if remaining > reach else self.ctx.goal
         to_t = target - p
         psi_goal = float(np.arctan2(to_t[1], to_t[0]))
         to_goal = float(np.linalg.norm(self.ctx.goal - p))
         s_cap = tr.speed_limit(s_now, to_goal)
         if remaining <= reach:
             s_cap = min(s_cap, np.sqrt(2 * tr.a_brake * max(to_goal - 0.5, 0.0)))
-        s_cap = min(s_cap, self._approach_cap(p, obs.v, target, remaining <= reach))
+        s_cap = min(s_cap, self._approach_cap(p, obs.v, target, at_end))
         v0 = np.asarray(obs.v, float)
-        B = self.map.near(p, reach + self.ctx.sensor_range_m * 0.25 + 10.0)
         # already within the margin (a mover came close, or the dynamics carried the UAV in):
         # roll-outs that get no closer than it is now stay admissible.  Without this nothing is
         # admissible, the fallback below picks the slowest, and the UAV stops by a wall for good.
@@ -228,6 +236,51 @@ class DWA:
         v_next = self.velocities(v0, s0, psi[j:j + 1], S[j:j + 1], W[j:j + 1], Z[j:j + 1], line[j:j + 1],
                                  [self.ctx.dt])[0, 0]
         return limit_velocity(v_next, veh), bool(ok.any())
+
+    def visible_target(self, p: np.ndarray, s_now: float, reach: float, B: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The point the roll-outs are scored toward: ``reach`` along the path ahead of the
+        UAV's projection (the goal once the path's end is within reach), unless the straight
+        line to it crosses a known obstacle; then the farthest point of the path, from the last
+        target on, that the UAV can see (``VISIBLE_STEP_M`` apart; boxes grown by the UAV's
+        radius and ``margin_m``, less where the UAV is closer than that already).  Seen from the
+        wrong side of a wall the path's projection runs on along the wall, and the target with
+        it: the score's straight-line closeness then pulled the UAV along the wall, away from
+        the gap the path takes (MovingCity walls 0, 50 movers: a mover pushed the UAV off the
+        gap's approach and it flew 400 m along the wall).  Returns the target and whether it is
+        the goal.
+
+        Only with ``see_target`` (the ``replan`` controller's DWA, whose path goes round what
+        it has sensed): ``dwa`` alone flies the static plan, which goes through the pop-ups, and
+        with a visible target it stopped in front of them (MovingCity 40-scenario set, 3
+        pop-ups: 19 of 20 flights stalled, against 6 with the look-ahead point, which slides it
+        along the wall and round it); there the look-ahead point is kept."""
+        tr, goal = self.tracker, self.ctx.goal
+        s_far = s_now + max(reach, 5.0)
+        far = tr.point(s_far) if tr.length - s_now > reach else goal
+        if not self.see_target:
+            self._s_seen = min(s_far, tr.length)
+            return far, tr.length - s_now <= reach
+        g = min(self.veh.radius_m + self.params["margin_m"],
+                0.9 * float(self.map.static_clearance(p[None, :], B)[0]))
+        Bg = np.hstack([B[:, :3] - g, B[:, 3:] + g]) if len(B) else B
+        if self._sees(p, far[None, :], Bg)[0]:
+            self._s_seen = min(s_far, tr.length)
+            return far, tr.length - s_now <= reach
+        s_lo = min(self._s_seen, s_now)
+        S = np.arange(min(s_far, tr.length), s_lo - 1e-9, -VISIBLE_STEP_M)
+        if len(S) == 0 or S[-1] > s_lo + 1e-9:
+            S = np.append(S, s_lo)
+        Q = np.array([tr.point(x) for x in S])
+        seen = np.nonzero(self._sees(p, Q, Bg))[0]
+        k = int(seen[0]) if len(seen) else len(S) - 1  # none seen: the last target (seen a step ago)
+        self._s_seen = float(S[k])
+        return Q[k], False
+
+    def _sees(self, p: np.ndarray, Q: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Whether the segments from ``p`` to each point of ``Q`` (K, 3) miss every box of ``B``."""
+        D = Q - p
+        free = ray_free_distance(np.broadcast_to(p, Q.shape), D, B, self.map.lo, self.map.hi)
+        return free >= np.linalg.norm(D, axis=1)
 
     def turn_rates(self, obs) -> np.ndarray:
         """Each sensed mover's heading rate (rad/s), from the changes of its horizontal heading
