@@ -335,6 +335,9 @@ def warmup():
     d = {p.name: p.default for p in PARAMS}
     d["max_failed"] = 10
     _greedy(w.model, w.start, w.goal, d, 0)
+    # the greedy route's trace: the connect search's route no longer compiles it, and the
+    # warm-up's greedy search may stall before it reaches the goal
+    trace_path(np.zeros((2, 3)), np.array([-1, 0], np.int64), 1)
 
 
 register(PlannerSpec("drrt_plus", solve, PARAMS,
