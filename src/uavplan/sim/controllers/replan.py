@@ -48,7 +48,7 @@ PARAMS = DWA_PARAMS + [
     Param("repair_margin_m", 40.0, float, 5.0, 1000.0, doc="the repair window: the blocked stretch's box grown by this"),
     Param("time_limit_s", 0.25, float, 0.01, 60.0, doc="drrt_plus's search time limit per replan"),
     Param("progress_s", 10.0, float, 1.0, 600.0, doc="replan from the current state when the cost to go "
-          "(path left after the UAV's projection plus its distance from it) has not fallen by progress_m "
+          "(straight to the DWA's visible target, then along the path) has not fallen by progress_m "
           "in this long"),
     Param("progress_m", 2.0, float, 0.1, 100.0, doc="the fall of the cost to go that counts as progress"),
     Param("max_progress_replans", 3, int, 0, 1000, doc="at most this many progress replans in a row without "
