@@ -17,13 +17,13 @@ processes: the same replanning requests planned from scratch through ``uavplan.p
 time per control step.
 
     PYTHONPATH=src python benchmarks/bench_moving.py --cities 30 --seeds 1 --jobs 2 \\
-        --out benchmarks/results/moving.md
+        --out benchmarks/results/moving_families.md
 
-The issue's full size (2,560 scenarios; hours on this machine: the run's `Cost` table states how
-many), resumable after a stop:
+The issue's full size, ``results/moving.md`` (2,560 scenarios, 10,240 flights: about 2 h with
+``--jobs 2`` on the idle 2-core machine; the run's `Cost` table states it), resumable after a stop:
 
     PYTHONPATH=src python benchmarks/bench_moving.py --cities 30 --families walls dense --seeds 20 \\
-        --jobs 2 --resume --out benchmarks/results/moving_full.md
+        --jobs 2 --resume --out benchmarks/results/moving.md
 
 Flights are cut at 2 x the tracker's empty-sky time + 30 s, and stopped as stalled when the
 UAV moved less than 1 m in ``--stall-s`` seconds.  Every finished scenario is appended to
@@ -301,7 +301,8 @@ def main(argv=None):
                     help="the controllers to fly (default all four)")
     ap.add_argument("--resume", action="store_true",
                     help="keep <out>.jsonl and fly only the scenarios it does not hold yet")
-    ap.add_argument("--out", default="benchmarks/results/moving.md")
+    ap.add_argument("--out", default="benchmarks/results/moving_families.md",
+                    help="the tables (.md); beside it .json, .meta.json and the rows, .jsonl")
     ap.add_argument("--summarise", action="store_true", help="only rebuild the tables from <out>.jsonl")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parent))
