@@ -129,3 +129,49 @@ def test_dwa_goes_round_a_pop_up_instead_of_hovering_in_front_of_it():
         ys.append(p[1])
     assert acc.collisions == 0, acc.collisions
     assert max(ys) > 320.0, max(ys)  # past the wall (y 286.5-289.5), on along the path
+
+
+def test_dwa_sees_round_a_corner_its_path_hugs():
+    """Regression (MovingCity paper city 2, 20 movers, 3 pop-ups, seed 1, replan): the UAV had
+    drifted to 1.6 m off a building, within the plan's 2 m, so the replans came at the reduced
+    clearance (1 m) and their path turns round the building's corner about 1.4 m from it.  The
+    DWA saw no point of that path: its line-of-sight test grew the boxes by 1.45 m along each
+    axis (square corners, up to sqrt(3) times that away), more than the path keeps.  Its target
+    was its own position and it hovered from 55 s until stopped as stalled at 82.5 s.  The state
+    at 63.8 s with the path of that flight's progress replan, replayed in that scenario (its
+    buildings, movers and pop-ups, sensed as the simulator senses them) with the simulator's
+    vehicle limits and its exact accounting (the old code: within 0.2 m of where it was)."""
+    from uavplan.sim.accounting import Accountant, obstacle_boxes
+    from uavplan.sim.generator import generate_scenario
+    from uavplan.sim.movers import MoverSet
+    from uavplan.sim.simulator import _sense
+    from uavplan.world.families import family_world
+
+    sc = generate_scenario(family_world("paper", 2), movers=20, speed=4.0, popups=3, seed=1)
+    veh = sc.vehicle
+    path = np.array([[261.48, 243.33, 26.67], [261.69, 244.5, 26.77], [262.0, 245.65, 26.87], [262.4, 246.77, 26.97],
+                     [262.89, 247.85, 27.08], [263.46, 248.89, 27.18], [264.12, 249.88, 27.29], [264.86, 250.81, 27.4],
+                     [265.67, 251.68, 27.5], [266.54, 252.48, 27.61], [267.48, 253.21, 27.71], [268.48, 253.86, 27.81],
+                     [292.43, 268.15, 30.08], [293.48, 268.83, 30.18], [294.46, 269.6, 30.29], [295.38, 270.44, 30.4],
+                     [296.23, 271.36, 30.51], [296.99, 272.34, 30.62], [297.68, 273.38, 30.72], [298.27, 274.48, 30.83],
+                     [298.78, 275.62, 30.94], [299.19, 276.8, 31.04], [299.5, 278.01, 31.14], [299.71, 279.24, 31.24],
+                     [300.95, 288.82, 31.98], [301.17, 290.09, 32.08], [301.49, 291.34, 32.19], [301.92, 292.55, 32.3],
+                     [302.45, 293.73, 32.42]])
+    dt = 0.1
+    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
+              see_target=True)
+    ms = MoverSet(sc.movers)
+    acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
+    known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])
+    t, p, v = 63.8, np.array([261.48, 243.33, 26.67]), np.array([-0.0019, -0.0078, 0.0])
+    for k in range(250):
+        obs = _sense(sc, ms, known, t, p, boxes)
+        obs.v = v.copy()
+        dv = limit_velocity(dwa.command(obs), veh) - v
+        dv *= min(1.0, veh.max_accel_ms2 * dt / max(float(np.linalg.norm(dv)), 1e-12))
+        p1 = p + (v + 0.5 * dv) * dt
+        acc.step(t, t + dt, p, p1)
+        t, p, v = t + dt, p1, v + dv
+    assert acc.collisions == 0, acc.collisions
+    # round the corner and on to the path's end, 60 m away (at the vehicle's speed: 25 s is ample)
+    assert np.linalg.norm(p - path[-1]) < 5.0, p

@@ -264,8 +264,7 @@ class DWA:
             return far, tr.length - s_now <= reach
         g = min(self.veh.radius_m + self.params["margin_m"],
                 0.9 * float(self.map.static_clearance(p[None, :], B)[0]))
-        Bg = np.hstack([B[:, :3] - g, B[:, 3:] + g]) if len(B) else B
-        if self._sees(p, far[None, :], Bg)[0]:
+        if self._sees(p, far[None, :], B, g)[0]:
             self._s_seen = min(s_far, tr.length)
             return far, tr.length - s_now <= reach
         s_lo = min(self._s_seen, s_now)
@@ -273,16 +272,43 @@ class DWA:
         if len(S) == 0 or S[-1] > s_lo + 1e-9:
             S = np.append(S, s_lo)
         Q = np.array([tr.point(x) for x in S])
-        seen = np.nonzero(self._sees(p, Q, Bg))[0]
+        # no more than the path ahead keeps itself (a path planned at a reduced clearance, from
+        # where the UAV was within the plan's): asking more, no point round the corner that
+        # path turns is ever seen (the same flight, after a progress replan)
+        g = min(g, 0.9 * self._path_clearance(s_lo, S[0], B, g))
+        seen = np.nonzero(self._sees(p, Q, B, g))[0]
         k = int(seen[0]) if len(seen) else len(S) - 1  # none seen: the last target (seen a step ago)
         self._s_seen = float(S[k])
         return Q[k], False
 
-    def _sees(self, p: np.ndarray, Q: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Whether the segments from ``p`` to each point of ``Q`` (K, 3) miss every box of ``B``."""
-        D = Q - p
-        free = ray_free_distance(np.broadcast_to(p, Q.shape), D, B, self.map.lo, self.map.hi)
-        return free >= np.linalg.norm(D, axis=1)
+    def _path_clearance(self, s0: float, s1: float, B: np.ndarray, cap: float) -> float:
+        """The path's clearance from the boxes ``B`` between arc lengths ``s0`` and ``s1`` (exact
+        segment-box distances over its segments there), at most ``cap``."""
+        tr = self.tracker
+        if not len(B):
+            return cap
+        B = kernels.f64(B, 6)
+        k0 = max(int(np.searchsorted(tr.s_knot, s0, side="right")) - 1, 0)
+        k1 = min(int(np.searchsorted(tr.s_knot, s1, side="left")), len(tr.P) - 1)
+        c = cap
+        for k in range(k0, k1):
+            a, b = kernels.f64(tr.P[k]), kernels.f64(tr.P[k + 1])
+            c = min(c, float(kernels.near_segment_clearance(a, b, B, cap, float(tr.seg_len[k]))))
+        return c
+
+    def _sees(self, p: np.ndarray, Q: np.ndarray, B: np.ndarray, g: float) -> np.ndarray:
+        """Whether the segments from ``p`` to each point of ``Q`` (K, 3) keep ``g`` from every box
+        of ``B`` (exact segment-box distances: the boxes grown by a ball of radius ``g``).  The
+        boxes grown by ``g`` along each axis, as before, have square corners reaching up to
+        sqrt(3) g away: the UAV 1.5 m off a building's corner sat inside the grown corner, saw
+        no point of its path, took its own position as the target and hovered for good
+        (MovingCity paper 2, 20 movers, 3 pop-ups, seed 1)."""
+        if not len(B):
+            return np.ones(len(Q), bool)
+        p = kernels.f64(p)
+        B = kernels.f64(B, 6)
+        return np.array([kernels.near_segment_clearance(p, kernels.f64(q), B, g, float(np.linalg.norm(q - p))) >= g
+                         for q in Q], bool)
 
     def turn_rates(self, obs) -> np.ndarray:
         """Each sensed mover's heading rate (rad/s), from the changes of its horizontal heading
