@@ -352,8 +352,14 @@ class DWA:
         end_speed = np.hypot(vel[:, -1, 0], vel[:, -1, 1])
         # Fox et al.'s admissibility: the roll-out's end speed must be able to stop within the free
         # distance straight ahead of it (towards the static map: boxes, ground)
-        free = ray_free_distance(pos[:, -1, :], vel[:, -1, :], B, self.map.lo, self.map.hi)
-        stop_ok = free - veh.radius_m - max(margin, 0.0) >= (end_speed ** 2) / (2 * veh.max_accel_ms2)
+        # at every sample of the roll-out, not only at its end: a roll-out whose end can stop may
+        # pass a point on the way where it cannot, and its successors then have no admissible
+        # roll-out (MovingCity paper 26, 20 movers, 3 pop-ups, seed 18: at 9.5 m/s, 17 m from a
+        # pop-up wall's end face, a left turn round it admissible at its end; no successor was,
+        # and braking straight needed 18 m)
+        free = ray_free_distance(pos.reshape(-1, 3), vel.reshape(-1, 3), B, self.map.lo, self.map.hi).reshape(N, K)
+        speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
+        stop_ok = (free - veh.radius_m - max(margin, 0.0) >= (speed ** 2) / (2 * veh.max_accel_ms2)).all(axis=1)
         ok = (clear > margin) & stop_ok
         path_score = 1.0 - np.linalg.norm(pos[:, -1, :] - target, axis=1) / (2 * max(reach, 1.0))
         score = (prm["w_path"] * path_score + prm["w_clear"] * np.minimum(clear_score, prm["clear_cap_m"]) / prm["clear_cap_m"]
