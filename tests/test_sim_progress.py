@@ -175,3 +175,44 @@ def test_dwa_sees_round_a_corner_its_path_hugs():
     assert acc.collisions == 0, acc.collisions
     # round the corner and on to the path's end, 60 m away (at the vehicle's speed: 25 s is ample)
     assert np.linalg.norm(p - path[-1]) < 5.0, p
+
+
+def test_dwa_brakes_in_time_for_a_turn_it_cannot_make_at_speed():
+    """Regression (MovingCity paper city 26, 20 movers, 3 pop-ups, seed 18, replan): a mover repair
+    at 58.7 s turned the path 44 deg left at the UAV's position, flying at 9.6 m/s toward the 3 m
+    end face of a pop-up wall sensed 31 s before (x 248.3-251.3, from y 216.3).  The roll-outs were
+    admissible at their ends only: the chosen one kept 9.5 m/s, and 0.1 s later none was
+    admissible; braking straight needed 18 m with 17 m left, and the UAV entered the wall.  The
+    state at 58.7 s with that path, replayed in that scenario (its buildings, movers and pop-ups,
+    sensed as the simulator senses them) with the simulator's vehicle limits and its exact
+    accounting (the old code: a pop-up collision at 62.1 s)."""
+    from uavplan.sim.accounting import Accountant, obstacle_boxes
+    from uavplan.sim.generator import generate_scenario
+    from uavplan.sim.movers import MoverSet
+    from uavplan.sim.simulator import _sense
+    from uavplan.world.families import family_world
+
+    sc = generate_scenario(family_world("paper", 26), movers=20, speed=4.0, popups=3, seed=18)
+    veh = sc.vehicle
+    path = np.array([[247.65, 193.6, 24.81], [237.95, 210.61, 26.1], [237.39, 211.7, 26.18], [236.92, 212.82, 26.26],
+                     [236.54, 213.97, 26.35], [236.25, 215.16, 26.43], [233.34, 229.69, 27.41], [233.14, 230.92, 27.49],
+                     [233.05, 232.16, 27.58], [233.06, 233.41, 27.66], [233.17, 234.65, 27.75], [233.38, 235.88, 27.84],
+                     [233.69, 237.09, 27.92], [234.1, 238.26, 28.01], [234.61, 239.4, 28.09], [239.36, 249.05, 28.81],
+                     [239.96, 250.15, 28.89], [240.65, 251.2, 28.98], [241.42, 252.18, 29.06], [242.27, 253.1, 29.15],
+                     [243.19, 253.95, 29.24], [244.18, 254.72, 29.32], [245.23, 255.4, 29.41], [246.33, 256.0, 29.49]])
+    dt = 0.1
+    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
+              see_target=True)
+    ms = MoverSet(sc.movers)
+    acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
+    known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])
+    t, p, v = 58.7, np.array([247.65, 193.595, 24.805]), np.array([2.292, 9.349, 0.501])
+    for k in range(100):
+        obs = _sense(sc, ms, known, t, p, boxes)
+        obs.v = v.copy()
+        dv = limit_velocity(dwa.command(obs), veh) - v
+        dv *= min(1.0, veh.max_accel_ms2 * dt / max(float(np.linalg.norm(dv)), 1e-12))
+        p1 = p + (v + 0.5 * dv) * dt
+        acc.step(t, t + dt, p, p1)
+        t, p, v = t + dt, p1, v + dv
+    assert acc.collisions == 0, acc.collisions
