@@ -92,33 +92,29 @@ def test_progress_replans_are_bounded_when_no_path_exists():
     assert r.metrics["collisions"] == 0
 
 
-def test_dwa_goes_round_a_pop_up_instead_of_hovering_in_front_of_it():
-    """Regression (MovingCity paper city 1, 20 movers, 3 pop-ups, replan): the repaired path
-    goes round the west end of a sensed pop-up wall; the UAV, east of the path, took a target
-    30 m along it, behind the wall, and hovered in front of the wall among the movers until
-    stopped as stalled.  The state at 62 s with that path, replayed in that scenario (its
-    buildings, movers and pop-ups, sensed as the simulator senses them) with the simulator's
-    vehicle limits and its exact accounting (the old code: within 4 m of where it was for 25 s)."""
+def _replay_in_scenario(world_seed: int, scenario_seed: int, path, t: float, p, v, steps: int):
+    """The ``replan`` controller's DWA on ``path`` from state (t, p, v) in the MovingCity scenario
+    (paper city ``world_seed``, 20 movers at 4 m/s, 3 pop-ups, ``scenario_seed``): its buildings,
+    movers and pop-ups sensed as the simulator senses them, the simulator's vehicle limits and its
+    exact accounting.  Returns the positions flown and the collision episodes."""
     from uavplan.sim.accounting import Accountant, obstacle_boxes
     from uavplan.sim.generator import generate_scenario
     from uavplan.sim.movers import MoverSet
     from uavplan.sim.simulator import _sense
     from uavplan.world.families import family_world
 
-    sc = generate_scenario(family_world("paper", 1), movers=20, speed=4.0, popups=3, seed=0)
+    sc = generate_scenario(family_world("paper", world_seed), movers=20, speed=4.0, popups=3, seed=scenario_seed)
     veh = sc.vehicle
-    path = np.array([[299.97, 262.23, 45.07], [296.17, 266.36, 45.17], [292.18, 275.74, 45.37], [291.52, 286.26, 45.56],
-                     [291.24, 290.18, 45.63], [291.46, 292.76, 45.68], [292.59, 296.47, 45.75], [294.62, 299.78, 45.83],
-                     [296.47, 302.06, 45.88], [298.2, 303.88, 45.93], [300.2, 305.4, 45.97], [395.4, 365.51, 48.05]])
+    path = np.asarray(path, float)
     dt = 0.1
     dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
               see_target=True)
     ms = MoverSet(sc.movers)
     acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
     known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])
-    t, p, v = 62.0, np.array([299.61, 279.86, 46.17]), np.array([1.96, -0.3, -0.01])
-    ys = []
-    for k in range(250):
+    p, v = np.asarray(p, float), np.asarray(v, float)
+    flown = []
+    for _ in range(steps):
         obs = _sense(sc, ms, known, t, p, boxes)
         obs.v = v.copy()
         dv = limit_velocity(dwa.command(obs), veh) - v
@@ -126,9 +122,23 @@ def test_dwa_goes_round_a_pop_up_instead_of_hovering_in_front_of_it():
         p1 = p + (v + 0.5 * dv) * dt
         acc.step(t, t + dt, p, p1)
         t, p, v = t + dt, p1, v + dv
-        ys.append(p[1])
-    assert acc.collisions == 0, acc.collisions
-    assert max(ys) > 320.0, max(ys)  # past the wall (y 286.5-289.5), on along the path
+        flown.append(p)
+    return np.array(flown), acc.collisions
+
+
+def test_dwa_goes_round_a_pop_up_instead_of_hovering_in_front_of_it():
+    """Regression (MovingCity paper city 1, 20 movers, 3 pop-ups, replan): the repaired path
+    goes round the west end of a sensed pop-up wall; the UAV, east of the path, took a target
+    30 m along it, behind the wall, and hovered in front of the wall among the movers until
+    stopped as stalled.  The state at 62 s with that path, replayed in that scenario (its
+    buildings, movers and pop-ups, sensed as the simulator senses them) with the simulator's
+    vehicle limits and its exact accounting (the old code: within 4 m of where it was for 25 s)."""
+    path = np.array([[299.97, 262.23, 45.07], [296.17, 266.36, 45.17], [292.18, 275.74, 45.37], [291.52, 286.26, 45.56],
+                     [291.24, 290.18, 45.63], [291.46, 292.76, 45.68], [292.59, 296.47, 45.75], [294.62, 299.78, 45.83],
+                     [296.47, 302.06, 45.88], [298.2, 303.88, 45.93], [300.2, 305.4, 45.97], [395.4, 365.51, 48.05]])
+    flown, collisions = _replay_in_scenario(1, 0, path, 62.0, (299.61, 279.86, 46.17), (1.96, -0.3, -0.01), 250)
+    assert collisions == 0, collisions
+    assert flown[:, 1].max() > 320.0, flown[:, 1].max()  # past the wall (y 286.5-289.5), on along the path
 
 
 def test_dwa_sees_round_a_corner_its_path_hugs():
@@ -141,14 +151,6 @@ def test_dwa_sees_round_a_corner_its_path_hugs():
     at 63.8 s with the path of that flight's progress replan, replayed in that scenario (its
     buildings, movers and pop-ups, sensed as the simulator senses them) with the simulator's
     vehicle limits and its exact accounting (the old code: within 0.2 m of where it was)."""
-    from uavplan.sim.accounting import Accountant, obstacle_boxes
-    from uavplan.sim.generator import generate_scenario
-    from uavplan.sim.movers import MoverSet
-    from uavplan.sim.simulator import _sense
-    from uavplan.world.families import family_world
-
-    sc = generate_scenario(family_world("paper", 2), movers=20, speed=4.0, popups=3, seed=1)
-    veh = sc.vehicle
     path = np.array([[261.48, 243.33, 26.67], [261.69, 244.5, 26.77], [262.0, 245.65, 26.87], [262.4, 246.77, 26.97],
                      [262.89, 247.85, 27.08], [263.46, 248.89, 27.18], [264.12, 249.88, 27.29], [264.86, 250.81, 27.4],
                      [265.67, 251.68, 27.5], [266.54, 252.48, 27.61], [267.48, 253.21, 27.71], [268.48, 253.86, 27.81],
@@ -157,24 +159,10 @@ def test_dwa_sees_round_a_corner_its_path_hugs():
                      [298.78, 275.62, 30.94], [299.19, 276.8, 31.04], [299.5, 278.01, 31.14], [299.71, 279.24, 31.24],
                      [300.95, 288.82, 31.98], [301.17, 290.09, 32.08], [301.49, 291.34, 32.19], [301.92, 292.55, 32.3],
                      [302.45, 293.73, 32.42]])
-    dt = 0.1
-    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
-              see_target=True)
-    ms = MoverSet(sc.movers)
-    acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
-    known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])
-    t, p, v = 63.8, np.array([261.48, 243.33, 26.67]), np.array([-0.0019, -0.0078, 0.0])
-    for k in range(250):
-        obs = _sense(sc, ms, known, t, p, boxes)
-        obs.v = v.copy()
-        dv = limit_velocity(dwa.command(obs), veh) - v
-        dv *= min(1.0, veh.max_accel_ms2 * dt / max(float(np.linalg.norm(dv)), 1e-12))
-        p1 = p + (v + 0.5 * dv) * dt
-        acc.step(t, t + dt, p, p1)
-        t, p, v = t + dt, p1, v + dv
-    assert acc.collisions == 0, acc.collisions
+    flown, collisions = _replay_in_scenario(2, 1, path, 63.8, (261.48, 243.33, 26.67), (-0.0019, -0.0078, 0.0), 250)
+    assert collisions == 0, collisions
     # round the corner and on to the path's end, 60 m away (at the vehicle's speed: 25 s is ample)
-    assert np.linalg.norm(p - path[-1]) < 5.0, p
+    assert np.linalg.norm(flown[-1] - path[-1]) < 5.0, flown[-1]
 
 
 def test_dwa_brakes_in_time_for_a_turn_it_cannot_make_at_speed():
@@ -186,33 +174,11 @@ def test_dwa_brakes_in_time_for_a_turn_it_cannot_make_at_speed():
     state at 58.7 s with that path, replayed in that scenario (its buildings, movers and pop-ups,
     sensed as the simulator senses them) with the simulator's vehicle limits and its exact
     accounting (the old code: a pop-up collision at 62.1 s)."""
-    from uavplan.sim.accounting import Accountant, obstacle_boxes
-    from uavplan.sim.generator import generate_scenario
-    from uavplan.sim.movers import MoverSet
-    from uavplan.sim.simulator import _sense
-    from uavplan.world.families import family_world
-
-    sc = generate_scenario(family_world("paper", 26), movers=20, speed=4.0, popups=3, seed=18)
-    veh = sc.vehicle
     path = np.array([[247.65, 193.6, 24.81], [237.95, 210.61, 26.1], [237.39, 211.7, 26.18], [236.92, 212.82, 26.26],
                      [236.54, 213.97, 26.35], [236.25, 215.16, 26.43], [233.34, 229.69, 27.41], [233.14, 230.92, 27.49],
                      [233.05, 232.16, 27.58], [233.06, 233.41, 27.66], [233.17, 234.65, 27.75], [233.38, 235.88, 27.84],
                      [233.69, 237.09, 27.92], [234.1, 238.26, 28.01], [234.61, 239.4, 28.09], [239.36, 249.05, 28.81],
                      [239.96, 250.15, 28.89], [240.65, 251.2, 28.98], [241.42, 252.18, 29.06], [242.27, 253.1, 29.15],
                      [243.19, 253.95, 29.24], [244.18, 254.72, 29.32], [245.23, 255.4, 29.41], [246.33, 256.0, 29.49]])
-    dt = 0.1
-    dwa = DWA(Context(sc.world, veh, path[0], path[-1], path, dt, 40.0, {}, 2.0, 0), {q.name: q.default for q in PARAMS},
-              see_target=True)
-    ms = MoverSet(sc.movers)
-    acc = Accountant(sc.world, ms, sc.popups, veh.radius_m, cap_m=40.0)
-    known, boxes = [], obstacle_boxes([q.obstacle for q in sc.popups])
-    t, p, v = 58.7, np.array([247.65, 193.595, 24.805]), np.array([2.292, 9.349, 0.501])
-    for k in range(100):
-        obs = _sense(sc, ms, known, t, p, boxes)
-        obs.v = v.copy()
-        dv = limit_velocity(dwa.command(obs), veh) - v
-        dv *= min(1.0, veh.max_accel_ms2 * dt / max(float(np.linalg.norm(dv)), 1e-12))
-        p1 = p + (v + 0.5 * dv) * dt
-        acc.step(t, t + dt, p, p1)
-        t, p, v = t + dt, p1, v + dv
-    assert acc.collisions == 0, acc.collisions
+    flown, collisions = _replay_in_scenario(26, 18, path, 58.7, (247.65, 193.595, 24.805), (2.292, 9.349, 0.501), 100)
+    assert collisions == 0, collisions
