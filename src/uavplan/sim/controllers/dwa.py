@@ -351,14 +351,17 @@ class DWA:
         clear_score = np.minimum(np.minimum(stat_min, stat_cap), mov_min)
         end_speed = np.hypot(vel[:, -1, 0], vel[:, -1, 1])
         # Fox et al.'s admissibility: the roll-out's end speed must be able to stop within the free
-        # distance straight ahead of it (towards the static map: boxes, ground)
-        # at every sample of the roll-out, not only at its end: a roll-out whose end can stop may
-        # pass a point on the way where it cannot, and its successors then have no admissible
-        # roll-out (MovingCity paper 26, 20 movers, 3 pop-ups, seed 18: at 9.5 m/s, 17 m from a
-        # pop-up wall's end face, a left turn round it admissible at its end; no successor was,
-        # and braking straight needed 18 m)
-        free = ray_free_distance(pos.reshape(-1, 3), vel.reshape(-1, 3), B, self.map.lo, self.map.hi).reshape(N, K)
-        speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
+        # distance straight ahead of it (towards the static map: boxes, ground).  Asked also of its
+        # first sample, the state the UAV flies into now: an end that can stop does not make a
+        # next state that can (MovingCity paper 26, 20 movers, 3 pop-ups, seed 18: at 9.5 m/s,
+        # 17 m from a pop-up wall's end face, a left turn round it admissible at its end left no
+        # admissible successor, and braking straight needed 18 m).  Not of every sample: mid-turn
+        # the velocity points at the street's side, and a straight stop there asks far more than
+        # the arc needs (dwa alone among 50 movers lost 6 of 64 flights that way, 3 to movers,
+        # from the fallbacks that left)
+        ends = pos[:, [0, -1], :].reshape(-1, 3), vel[:, [0, -1], :].reshape(-1, 3)
+        free = ray_free_distance(ends[0], ends[1], B, self.map.lo, self.map.hi).reshape(N, 2)
+        speed = np.hypot(vel[:, [0, -1], 0], vel[:, [0, -1], 1])
         stop_ok = (free - veh.radius_m - max(margin, 0.0) >= (speed ** 2) / (2 * veh.max_accel_ms2)).all(axis=1)
         ok = (clear > margin) & stop_ok
         path_score = 1.0 - np.linalg.norm(pos[:, -1, :] - target, axis=1) / (2 * max(reach, 1.0))
