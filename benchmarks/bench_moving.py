@@ -30,6 +30,9 @@ UAV moved less than 1 m in ``--stall-s`` seconds.  Every finished scenario is ap
 ``<out>.jsonl``; ``--summarise`` rebuilds the tables from it (a run cut short still reports
 what it finished, and says so); ``--resume`` keeps that file and flies only the scenarios it does not
 hold; ``--controllers`` flies a subset (e.g. ``replan`` alone for its latency and success).
+Rows of two runs put together in one ``<out>.jsonl`` (a change that touches some controllers
+only: the others' rows kept) are summarised with ``--summarise``; a ``note`` in
+``<out>.meta.json`` is printed after the Run line to say which rows come from which run.
 """
 
 from __future__ import annotations
@@ -138,7 +141,8 @@ def summarise(rows, meta):
     L = ["# MovingCity: closed-loop flight among moving and pop-up obstacles", "",
          f"Run: `python benchmarks/bench_moving.py {meta['argv']}` ({meta['elapsed_min']:.1f} min on this machine, "
          f"{meta['jobs']} worker process(es); load average (1, 5, 15 min) at the start {meta['load']}"
-         f"{', at the end ' + meta['load_end'] if meta.get('load_end') else ''}; 2 cores shared with other jobs).", "",
+         f"{', at the end ' + meta['load_end'] if meta.get('load_end') else ''}; 2 cores shared with other jobs)."
+         f"{' ' + meta['note'] if meta.get('note') else ''}", "",
          f"{n_scen} scenarios flown by each of {len(CONTROLLERS)} controllers ({meta['done']} of {meta['planned']} "
          f"planned jobs finished{'' if meta['done'] == meta['planned'] else ': the run was cut short, these are the finished ones'}). "
          f"Worlds: {meta['cities']} paper cities x {meta['seeds']} scenario seed(s); the families "
