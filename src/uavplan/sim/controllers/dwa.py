@@ -8,7 +8,7 @@ roll-out evaluated is the one flown; rolls each out for ``horizon_s``, discards 
 within ``margin_m`` of a known obstacle or a sensed mover (predicted at constant velocity, and
 turning on at its observed heading rate; clearance over each interval between roll-out samples,
 in closed form) or could not stop before the static map straight ahead of the roll-out's end
-(Fox's admissible velocities; when the UAV is already within ``margin_m``, the margin is what it
+or of its first sample, the state flown into now (Fox's admissible velocities; when the UAV is already within ``margin_m``, the margin is what it
 has now, so that it can move off), and maximises ``w_path * path + w_clear * clearance + w_speed
 * speed``: path is closeness of the roll-out's end to where the global path will be (a point of
 it the UAV can see: :meth:`DWA.visible_target`), clearance
@@ -243,8 +243,9 @@ class DWA:
         """The point the roll-outs are scored toward: ``reach`` along the path ahead of the
         UAV's projection (the goal once the path's end is within reach), unless the straight
         line to it crosses a known obstacle; then the farthest point of the path, from the last
-        target on, that the UAV can see (``VISIBLE_STEP_M`` apart; boxes grown by the UAV's
-        radius and ``margin_m``, less where the UAV is closer than that already).  Seen from the
+        target on, that the UAV can see (``VISIBLE_STEP_M`` apart; the line of sight keeps the UAV's radius
+        and ``margin_m`` from the boxes, less where the UAV is closer than that already, and no
+        more than the path ahead keeps itself).  Seen from the
         wrong side of a wall the path's projection runs on along the wall, and the target with
         it: the score's straight-line closeness then pulled the UAV along the wall, away from
         the gap the path takes (MovingCity walls 0, 50 movers: a mover pushed the UAV off the
