@@ -33,12 +33,13 @@ from numba import njit
 #
 # F: lo(3) hi(3) margin ix_cell ix_org(2) vox_org(3) vox_res | boxes (6 per box)
 #    | prism z (2 per prism) | prism footprint bbox (4 per prism) | ring vertices (2 each)
+#    | cell tops: per index cell slot, the highest top of the obstacles it lists
 # I: the header below | index CSR start (nx*ny+1) | index items | prism ring start (P+1)
 #    | ring vertex start (R+1) | voxel bitset (64 voxels per word)
 F_LO, F_HI, F_MARGIN, F_CELL, F_IXORG, F_VOXORG, F_VOXRES, F_HEADER = 0, 3, 6, 7, 8, 10, 13, 16
 (I_NBOX, I_NPRISM, I_NX, I_NY, I_IXSTART, I_IXITEMS, I_RINGSTART, I_RINGVSTART, I_VX, I_VY, I_VZ,
- I_VBITS, I_BOXES, I_PZ, I_PBBOX, I_VERTS) = range(16)
-I_HEADER = 16
+ I_VBITS, I_BOXES, I_PZ, I_PBBOX, I_VERTS, I_CELLZ) = range(17)
+I_HEADER = 17
 
 
 def CollisionModel(F: np.ndarray, I: np.ndarray):  # noqa: N802 - reads like a type
@@ -385,6 +386,8 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
     # it wraps) get their answer after a cell or two instead of a whole sweep
     rev_i = qx < px
     rev_j = qy < py
+    cz = I[I_CELLZ]
+    opz = I[I_PZ]
     for ii in range(i1 - i0 + 1):
         i = i1 - ii if rev_i else i0 + ii
         # x range of this column clipped to the segment, then the y range there
@@ -411,6 +414,11 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
         for jj in range(j1 - j0 + 1):
             j = j1 - jj if rev_j else j0 + jj
             c = _tile_cell(i, j, ny)
+            # the segment wholly above every obstacle of the cell: each one's own z reject
+            # would say no hit (see _cell_tops), so the cell is skipped; above the low
+            # buildings of a real city most cells go here
+            if za >= F[cz + c] + m:
+                continue
             for s in range(I[st + c], I[st + c + 1]):
                 item = I[it + s]
                 if item < nb:
@@ -421,6 +429,12 @@ def _index_segment_free(F, I, px, py, pz, qx, qy, qz):
                     o = ob + 6 * item
                     if (xb <= F[o] - m or xa >= F[o + 3] + m or yb_ <= F[o + 1] - m or ya_ >= F[o + 4] + m
                             or zb <= F[o + 2] - m or za >= F[o + 5] + m):
+                        continue
+                else:
+                    # a prism below or above the segment: its z-slab clip would be empty
+                    # (the argument of _cell_tops, for one item)
+                    o = opz + 2 * (item - nb)
+                    if zb <= F[o] - m or za >= F[o + 1] + m:
                         continue
                 if _item_hits(F, I, item, px, py, pz, dx, dy, dz):
                     return False
@@ -564,10 +578,13 @@ def chain_items(cm, xa, ya, za, xb, yb, zb, buf):
         return -1
     st = I[I_IXSTART]
     it = I[I_IXITEMS]
+    cz = I[I_CELLZ]
     nbuf = 0
     for i in range(i0, i1 + 1):
         for j in range(j0, j1 + 1):
             c = _tile_cell(i, j, ny)
+            if za >= F[cz + c] + m:
+                continue  # the box above every obstacle of the cell (_cell_tops)
             for s in range(I[st + c], I[st + c + 1]):
                 item = I[it + s]
                 # an obstacle the box misses (by comparisons) is one every chord's own
@@ -581,6 +598,9 @@ def chain_items(cm, xa, ya, za, xb, yb, zb, buf):
                 else:
                     o = I[I_PBBOX] + 4 * (item - nb)
                     if xb + g < F[o] or xa - g > F[o + 2] or yb + g < F[o + 1] or ya - g > F[o + 3]:
+                        continue
+                    o = I[I_PZ] + 2 * (item - nb)
+                    if zb <= F[o] - m or za >= F[o + 1] + m:
                         continue
                 nbuf = _add_item(buf, nbuf, item)
                 if nbuf < 0:
@@ -608,10 +628,14 @@ def listed_chord_free(cm, buf, nbuf, px, py, pz, qx, qy, qz):
     szb = max(pz, qz)
     for r in range(nbuf):
         item = buf[r]
-        if item < nb:  # the comparisons-only reject of _index_segment_free
+        if item < nb:  # the comparisons-only rejects of _index_segment_free
             o = ob + 6 * item
             if (sxb <= F[o] - m or sxa >= F[o + 3] + m or syb <= F[o + 1] - m or sya >= F[o + 4] + m
                     or szb <= F[o + 2] - m or sza >= F[o + 5] + m):
+                continue
+        else:
+            o = I[I_PZ] + 2 * (item - nb)
+            if szb <= F[o] - m or sza >= F[o + 1] + m:
                 continue
         if _item_hits(F, I, item, px, py, pz, dx, dy, dz):
             return False
@@ -666,10 +690,14 @@ def chain_free(cm, pts, k0, k1):
             local = False
         st = I[I_IXSTART]
         it = I[I_IXITEMS]
+        cz = I[I_CELLZ]
+        m = F[F_MARGIN]
         i = i0
         while local and i <= i1:
             for j in range(j0, j1 + 1):
                 c = _tile_cell(i, j, ny)
+                if za >= F[cz + c] + m:
+                    continue  # the chain above every obstacle of the cell (_cell_tops)
                 for s in range(I[st + c], I[st + c + 1]):
                     item = I[it + s]
                     seen = False
@@ -987,8 +1015,10 @@ def build_model(lo, hi, margin, boxes, prism_z, prism_bbox, ring_start, ring_vst
         head_f[F_VOXRES] = 1.0
         vshape = (0, 0, 0)
         vbits = np.zeros(0, np.int64)
-    fparts = [head_f, boxes.ravel(), np.asarray(prism_z, float).ravel(),
-              np.asarray(prism_bbox, float).ravel(), np.asarray(verts, float).ravel()]
+    prism_z = np.asarray(prism_z, float).reshape(-1, 2)
+    tops = _cell_tops(start, items, np.concatenate([boxes[:, 5], prism_z[:, 1]]))
+    fparts = [head_f, boxes.ravel(), prism_z.ravel(),
+              np.asarray(prism_bbox, float).ravel(), np.asarray(verts, float).ravel(), tops]
     f_off = np.cumsum([0] + [len(x) for x in fparts])
     iparts = [np.zeros(I_HEADER, np.int64), start, items, np.asarray(ring_start, np.int64),
               np.asarray(ring_vstart, np.int64), vbits]
@@ -999,8 +1029,31 @@ def build_model(lo, hi, margin, boxes, prism_z, prism_bbox, ring_start, ring_vst
     I[I_NX], I[I_NY] = dims
     I[I_IXSTART], I[I_IXITEMS], I[I_RINGSTART], I[I_RINGVSTART], I[I_VBITS] = i_off[1:6]
     I[I_VX], I[I_VY], I[I_VZ] = vshape
-    I[I_BOXES], I[I_PZ], I[I_PBBOX], I[I_VERTS] = f_off[1:5]
+    I[I_BOXES], I[I_PZ], I[I_PBBOX], I[I_VERTS], I[I_CELLZ] = f_off[1:6]
     return CollisionModel(np.concatenate(fparts), I)
+
+
+@njit(cache=True)
+def _cell_tops(start, items, tops):
+    """Per index cell slot, the highest top of the obstacles it lists (-inf for an empty
+    slot): the cell skip of the sweeps.
+
+    Exact: a query whose lowest point za has za >= top + m misses, for every obstacle of
+    the cell, that obstacle's own z test with the same margin m (a box's comparisons-only
+    reject; a prism's z-slab clip, whose interval is then empty: float subtraction and
+    division keep the order of the values they act on), so skipping the cell changes no
+    answer.  The tops are the raw ones and the margin is the query's, so a world that
+    differs by its clearance shares them.  Only tops: a cell whose obstacles all float
+    above the query (a bridge's) is rare, and testing a bottom per cell as well made the
+    paper city's plans about 4 % slower (alternating runs), where nothing is skipped."""
+    n = start.shape[0] - 1
+    out = np.empty(n)
+    for c in range(n):
+        hi = -np.inf
+        for s in range(start[c], start[c + 1]):
+            hi = max(hi, tops[items[s]])
+        out[c] = hi
+    return out
 
 
 @njit(cache=True)
