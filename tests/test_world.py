@@ -201,6 +201,9 @@ def test_obstacles_cannot_change_in_place_and_a_new_list_drops_the_caches():
         w2.obstacles.append(Box((0, 0, 0), (1, 1, 1)))
     # pickled with the obstacles as a plain list, the layout earlier versions read
     assert type(w.__getstate__()["obstacles"]) is list and "_obstacles" not in w.__getstate__()
+    # ... and without the kernels' model (its layout is this version's), rebuilt on load
+    assert w.__getstate__()["_model"] is None and w2.__dict__["_model"] is None
+    assert all(np.array_equal(x, y) for x, y in zip(w2.model, w.model))
     wc = w.with_clearance(0.5)
     w.obstacles = list(w.obstacles) + [Box((2, 7, 0), (4, 9, 5))]
     assert w.boxes.shape == (2, 6) and not w.point_free((3, 8, 1))  # model and boxes rebuilt

@@ -376,6 +376,10 @@ class World:
         # the obstacles as a plain list under "obstacles", the layout of earlier versions,
         # so that a world pickled here loads in them (a benchmark's worker) and back
         d["obstacles"] = list(d.pop("_obstacles"))
+        # the kernels' model is this version's layout of the geometry (collision.py's
+        # header): a process of another version (a benchmark's worker) would misread it,
+        # so it is rebuilt on demand where the world is loaded
+        d["_model"] = None
         return d
 
     def __setstate__(self, d):
