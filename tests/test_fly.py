@@ -105,6 +105,13 @@ def test_vehicles_lists_the_builtins():
     ('{"format": "uavplan.vehicle/9"}', "format must be"),
     ('{"max_speed_ms": ', "not a vehicle JSON file"),
     ('[1, 2]', "must be a JSON object"),
+    # beyond any multirotor: the trajectory divided by zero, the energy was NaN
+    ('{"max_speed_ms": 1e300}', "max_speed_ms must be in [0.1, 150]"),
+    ('{"max_speed_ms": 1e-300}', "max_speed_ms must be in [0.1, 150]"),
+    ('{"mass_kg": 1e300}', "mass_kg must be in [0.001, 10000]"),
+    # in still air the airspeed is the ground speed: a limit below the others' is not flown
+    ('{"max_airspeed_ms": 1}', "max_airspeed_ms 1 is below the still-air speed"),
+    ('{"max_speed_ms": 40}', "max_airspeed_ms 17 is below the still-air speed"),
 ])
 def test_bad_vehicle_files_exit_2_with_one_line(tmp_path, capsys, planned, text, needle):
     vf = tmp_path / "v.json"
@@ -114,6 +121,20 @@ def test_bad_vehicle_files_exit_2_with_one_line(tmp_path, capsys, planned, text,
     expect_error(capsys, ["export", planned[2], "--format", "plan", "--vehicle", vf, "--out", tmp_path / "m.plan"],
                  needle)
     assert not list(tmp_path.glob("t.csv")) and not list(tmp_path.glob("m.plan"))
+
+
+@pytest.mark.parametrize("over", [
+    {"max_speed_ms": 100, "max_airspeed_ms": 150, "max_climb_ms": 100, "max_descent_ms": 100,
+     "max_accel_ms2": 200, "max_jerk_ms3": 1e4},
+    {"max_speed_ms": 0.1, "max_climb_ms": 0.1, "max_descent_ms": 0.1, "max_accel_ms2": 0.1, "max_jerk_ms3": 0.1},
+])
+def test_vehicles_at_the_ends_of_the_ranges_fly_within_their_limits(over):
+    v = load_vehicle(over)
+    path = np.array([[0.0, 0, 0], [30, 0, 0], [30, 20, 5], [60, 25, 5], [60, 25, 0]])
+    f = uavplan.fly(path, v)
+    assert f.success and np.all(np.isfinite(f.trajectory.p))
+    assert np.allclose(f.trajectory.p[0], path[0]) and np.allclose(f.trajectory.p[-1], path[-1])
+    assert_limits(f.trajectory, v)
 
 
 def test_vehicle_file_with_a_base_and_overrides(tmp_path, planned):

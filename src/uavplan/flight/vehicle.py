@@ -72,6 +72,13 @@ class Vehicle:
 _POSITIVE = ("mass_kg", "max_speed_ms", "max_airspeed_ms", "max_climb_ms", "max_descent_ms",
              "max_accel_ms2", "max_jerk_ms3", "battery_wh")
 _NON_NEGATIVE = ("payload_kg", "radius_m")
+#: the accepted range of each figure: wide enough for any multirotor, narrow enough that
+#: the trajectory and the energy stay finite numbers (a 1e300 kg vehicle's energy is NaN,
+#: a 1e-300 m/s limit divides by zero)
+_RANGE = {"mass_kg": (1e-3, 1e4), "payload_kg": (0.0, 1e4), "max_speed_ms": (0.1, 150.0),
+          "max_airspeed_ms": (0.1, 150.0), "max_climb_ms": (0.1, 100.0), "max_descent_ms": (0.1, 100.0),
+          "max_accel_ms2": (0.1, 200.0), "max_jerk_ms3": (0.1, 1e4), "battery_wh": (1e-3, 1e6),
+          "radius_m": (0.0, 100.0)}
 
 BUILTINS: dict[str, Vehicle] = {
     "matrice100": Vehicle(),
@@ -90,6 +97,17 @@ def _check(v: Vehicle, where: str) -> Vehicle:
             raise InputError(f"{where}: {name} must be > 0, got {x!r}")
         if name in _NON_NEGATIVE and x < 0:
             raise InputError(f"{where}: {name} must be >= 0, got {x!r}")
+        lo, hi = _RANGE[name]
+        if not lo <= x <= hi:
+            raise InputError(f"{where}: {name} must be in [{lo:g}, {hi:g}], got {x!r}")
+    # in still air the airspeed is the ground speed: the fastest the other limits allow (full
+    # horizontal speed on a climbing or descending leg) must be within the airspeed limit,
+    # which the trajectory applies only as a cap in wind
+    fastest = math.hypot(v.max_speed_ms, max(v.max_climb_ms, v.max_descent_ms))
+    if v.max_airspeed_ms < fastest:
+        raise InputError(f"{where}: max_airspeed_ms {v.max_airspeed_ms:g} is below the still-air speed the other "
+                         f"limits allow ({fastest:.3g} m/s: max_speed_ms {v.max_speed_ms:g} with climb "
+                         f"{v.max_climb_ms:g} / descent {v.max_descent_ms:g}); lower those or raise max_airspeed_ms")
     r = v.reserve_fraction
     if isinstance(r, bool) or not isinstance(r, (int, float)) or not (0.0 <= r < 1.0):
         raise InputError(f"{where}: reserve_fraction must be in [0, 1), got {r!r}")
