@@ -285,6 +285,17 @@ def test_cli_fleet_generator(tmp_path):
      "earliest_s"),
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5]}] * 2}, "duplicate"),
     ({"separation": {"horizontal_m": -1}}, "separation"),
+    # a clock too large for 0.1 s samples: plans its own check refused were written (exit 0)
+    ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "earliest_s": 1e300, "latest_s": 1e301}]},
+     "latest_s <= 1e+10"),
+    ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "earliest_s": 1e16, "latest_s": 2e16}]},
+     "latest_s <= 1e+10"),
+    # a vehicle that is none, a start or a stop inside a building: bad input, not "unplanned" (exit 1)
+    ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "vehicle": "matrice1OO"}]},
+     "mission a: matrice1OO: no such vehicle"),
+    ({"missions": [{"id": "a", "start": [0, 20, 5], "goal": [10, 50, 5]}]}, "mission a: start [0.0, 20.0, 5.0] is inside"),
+    ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "via": [[5, 80, 5]]}]},
+     "mission a: via[0] [5.0, 80.0, 5.0] is inside an obstacle"),
     ({"world": "nowhere.json"}, "nowhere.json"),
     ({"wings": 2}, "wings"),
 ])
@@ -298,6 +309,13 @@ def test_bad_fleet_files_exit_2_with_one_line(tmp_path, capsys, change, needle):
     finally:
         os.chdir(cwd)
     assert not out.exists()
+
+
+def test_an_unknown_vehicle_option_exits_2_and_writes_nothing(tmp_path, capsys):
+    fleet = _write_fleet(tmp_path)
+    expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--vehicle", "nosuch"],
+                 "nosuch: no such vehicle")
+    assert not (tmp_path / "o.json").exists()
 
 
 def test_bad_buffer_exits_2(tmp_path, capsys):

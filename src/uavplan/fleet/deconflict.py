@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..flight.vehicle import load_vehicle
 from .conflicts import check_conflicts
 from .conflicts import warmup as warmup_checker
 from .io import Plan, PlansFile, Separation
@@ -295,6 +296,11 @@ def default_layers(world, missions, sep: Separation, count: int = 4) -> tuple:
     return tuple(float(pads + k * spacing) for k in range(1, count + 1) if pads + k * spacing <= top)
 
 
+#: the latest time (s of the common clock) a mission may name: 1e10 s (317 years) keeps
+#: float steps under 2 us, far below the trajectories' 0.1 s samples
+MAX_CLOCK_S = 1e10
+
+
 def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", seed: int = 0, vehicle=None,
                layers=None, mapper=None, plan_options_=None, **settings) -> DeconflictResult:
     """Plan every mission and deconflict the fleet (see the module docstring).
@@ -330,6 +336,27 @@ def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", 
         raise InputError("deconflict: no missions")
     if len({m.id for m in missions}) != len(missions):
         raise InputError("deconflict: mission ids must be unique")
+    for m in missions:
+        # a clock past MAX_CLOCK_S cannot hold the trajectories' samples apart (at 1e16 s a
+        # float steps by 2 s): the plans written would fail their own strictly-increasing check
+        if not (0.0 <= m.earliest_s < m.latest_s <= MAX_CLOCK_S):
+            raise InputError(f"mission {m.id}: need 0 <= earliest_s < latest_s <= {MAX_CLOCK_S:g} s, got "
+                             f"{m.earliest_s:g} and {m.latest_s:g}")
+    for m in missions:  # a point inside a building is bad input, as in plan (exit 2)
+        for what, q in [("start", m.start), ("goal", m.goal)] + [(f"via[{j}]", v) for j, v in enumerate(m.via)]:
+            q = np.asarray(q, float)
+            if not world.point_free(q):
+                where = "outside the world bounds" if not world.in_bounds(q) else "inside an obstacle"
+                raise InputError(f"mission {m.id}: {what} {q.tolist()} is {where}")
+    # every vehicle named is read now: a name that is not one is bad input (exit 2), not a
+    # mission left unplanned after the others were planned
+    load_vehicle(vehicle)
+    for m in missions:
+        if m.vehicle is not None:
+            try:
+                load_vehicle(m.vehicle)
+            except InputError as e:
+                raise InputError(f"mission {m.id}: {e}") from None
     layers = default_layers(world, missions, sep) if layers is None else tuple(float(h) for h in layers)
     for h in layers:  # a cruise altitude outside the world is a typo, not a mission that cannot fit
         if not (np.isfinite(h) and world.lo[2] < h < world.hi[2]):
