@@ -135,7 +135,17 @@ def test_bad_zone_files(tmp_path):
                            (lambda f: f["geometry"]["layer"].update(upperReference="FL"), "upperReference"),
                            (lambda f: f["geometry"].update(type="LineString"), "LineString"),
                            (lambda f: f["properties"].pop("identifier"), "identifier"),
-                           (lambda f: f["geometry"]["layer"].update(lower=200), "must exceed")):
+                           (lambda f: f["geometry"]["layer"].update(lower=200), "must exceed"),
+                           # silently "not active" or "outside the world" before: a prohibited
+                           # zone switched off by a typo
+                           (lambda f: f["properties"].update(limitedApplicability=[
+                               {"startDateTime": "2030-01-01T00:00:00Z", "endDateTime": "2020-01-01T00:00:00Z"}]),
+                            "endDateTime 2020-01-01T00:00:00[+]00:00 is not after startDateTime"),
+                           (lambda f: f["geometry"].update(coordinates=[[f["geometry"]["coordinates"][0][0]] * 4]),
+                            "polygon of zero area"),
+                           (lambda f: f["geometry"].update(coordinates=[[[24.94, 60.16], [24.95, 60.17], [24.95, 60.16],
+                                                                         [24.94, 60.17], [24.94, 60.16]]]),
+                            "polygon of zero area [(]Self-intersection")):
         f = json.loads(json.dumps(base))
         mutate(f)
         with pytest.raises(InputError, match=needle):
@@ -161,6 +171,11 @@ def test_ed269_reader():
                            "endDateTime": "2026-02-01T00:00:00Z"}]}]}
     z = parse_geozones(d)[0]
     assert z.type == "REQ_AUTHORIZATION" and z.volumes[0].upper_m == pytest.approx(300 * 0.3048)
+    # a feature with no volume beside a good one: refused, not dropped without a word
+    empty = json.loads(json.dumps(d["features"][0]))
+    empty.update(identifier="E0", geometry=[])
+    with pytest.raises(InputError, match=r"features\[0\].geometry: is empty"):
+        parse_geozones({"features": [empty, d["features"][0]]})
     from uavplan.geozones import parse_datetime as pd
     assert z.active(pd("2026-01-15T00:00:00Z")) and not z.active(pd("2026-03-01T00:00:00Z"))
 

@@ -206,8 +206,13 @@ def _periods(items, where, probs) -> list:
             t0 = _time(s["startTime"], ws + ".startTime", probs) if "startTime" in s else None
             t1 = _time(s["endTime"], ws + ".endTime", probs) if "endTime" in s else None
             sched.append((days, t0, t1))
-        out.append(Period(_dt(p.get("startDateTime"), w + ".startDateTime", probs),
-                          _dt(p.get("endDateTime"), w + ".endDateTime", probs), sched))
+        t_start = _dt(p.get("startDateTime"), w + ".startDateTime", probs)
+        t_end = _dt(p.get("endDateTime"), w + ".endDateTime", probs)
+        if t_start is not None and t_end is not None and not t_end > t_start:
+            # a period that ends before it starts is never active: a typo that would silently
+            # switch a prohibited zone off
+            probs.add(w, f"endDateTime {t_end.isoformat()} is not after startDateTime {t_start.isoformat()}")
+        out.append(Period(t_start, t_end, sched))
     return out
 
 
@@ -250,6 +255,14 @@ def _shape(geom, where, probs):
         return None
     if g.is_empty:
         probs.add(where, "empty geometry")
+        return None
+    if g.geom_type in ("Polygon", "MultiPolygon") and not g.area > 0:
+        # repeated or collinear points: a zone that holds nothing (and read as "outside the
+        # world" where its points lie inside it)
+        from shapely.validation import explain_validity
+
+        why = "" if g.is_valid else f" ({explain_validity(g)})"
+        probs.add(where, f"polygon of zero area{why}")
         return None
     b = g.bounds
     if not (-180 <= b[0] <= b[2] <= 180 and -90 <= b[1] <= b[3] <= 90):
@@ -388,6 +401,8 @@ def parse_geozones(d, where: str = "geozones") -> list:
                 _check_texts(props.get(k), f"{pw}.{k}", probs)
         if ed269:
             geoms = f["geometry"]
+            if not geoms:  # a zone with no volume: dropped without a word before
+                probs.add(w + ".geometry", "is empty (a zone needs at least one volume)")
             vols = _ed269_volumes(geoms, w + ".geometry", probs)
             periods = _periods(props.get("applicability"), pw + ".applicability", probs)
         else:
