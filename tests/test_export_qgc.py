@@ -184,6 +184,38 @@ def test_export_refuses_failed_and_malformed_results(tmp_path):
     assert not any(p.suffix in (".plan", ".wpl", ".csv") for p in tmp_path.iterdir())
 
 
+def test_export_refuses_badly_typed_result_fields(tmp_path):
+    # each was an internal error (TypeError, AttributeError, ValueError) where it was first used,
+    # or (legs that do not agree with the path) a mission exported from the wrong points
+    rf = tmp_path / "r.json"
+    proc = run_cli("plan", "--via", "200,300,20", "--out", rf)
+    assert proc.returncode == 0, proc.stderr
+    good = json.loads(rf.read_text())
+    legs = good["extra"]["mission"]["legs"]
+    cases = [(lambda d: d.update(world_fingerprint=5), "'world_fingerprint' must be a string, got int"),
+             (lambda d: d.update(params="x"), "'params' must be an object, got str"),
+             (lambda d: d["params"].update(geozones="x"), "'params.geozones' must be an object"),
+             (lambda d: d["extra"].update(mission="x"), "'extra.mission' must be an object"),
+             (lambda d: d["extra"]["mission"].update(legs=[{"path": "x"}] + legs[1:]),
+              "'extra.mission.legs[0].path' must be a non-empty list of finite"),
+             (lambda d: d["extra"]["mission"]["legs"][1].update(smoothed_path=[[0, 0, float("nan")]]),
+              "'extra.mission.legs[1].smoothed_path'"),
+             (lambda d: d.update(path=d["path"][:1], smoothed_path=None), "do not agree")]
+    out = tmp_path / "m.plan"
+    for change, needle in cases:
+        d = json.loads(json.dumps(good))
+        change(d)
+        bad = tmp_path / "b.json"
+        bad.write_text(json.dumps(d))
+        assert_one_line_error(run_cli("export", bad, "--format", "plan", "--origin", "60,24,0", "--out", out), needle)
+        assert not out.exists()
+    d = json.loads(json.dumps(good))
+    d["world_fingerprint"] = 5
+    (tmp_path / "b.json").write_text(json.dumps(d))
+    assert_one_line_error(run_cli("fly", tmp_path / "b.json", "--out", tmp_path / "t.csv"), "'world_fingerprint'")
+    assert run_cli("export", rf, "--format", "plan", "--origin", "60,24,0", "--out", out).returncode == 0
+
+
 def test_end_to_end_import_plan_export_on_delft(shared_data, tmp_path):
     import subprocess
     import sys

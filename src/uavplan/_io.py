@@ -137,6 +137,23 @@ def read_result_file(path) -> dict:
     if not isinstance(d, dict) or d.get("format") != RESULT_FORMAT:
         raise InputError(f"{path}: not a {RESULT_FORMAT} file (its 'format' is "
                          f"{d.get('format') if isinstance(d, dict) else None!r})")
+    # the fields the readers look into, by type: a hand-edited file gets one line naming
+    # the field, not an internal error where it is first used
+    for key, kind, what in (("params", dict, "an object"), ("extra", dict, "an object"),
+                            ("metrics", dict, "an object"), ("world_fingerprint", str, "a string"),
+                            ("message", str, "a string")):
+        v = d.get(key)
+        if v is not None and not isinstance(v, kind):
+            raise InputError(f"{path}: '{key}' must be {what}, got {type(v).__name__}")
+    for key in ("geozones", "no_fly"):
+        v = d.get("params", {}) or {}
+        v = v.get(key)
+        kind, what = (dict, "an object") if key == "geozones" else (list, "a list")
+        if v is not None and not isinstance(v, kind):
+            raise InputError(f"{path}: 'params.{key}' must be {what}, got {type(v).__name__}")
+    mission = (d.get("extra") or {}).get("mission")
+    if mission is not None and not isinstance(mission, dict):
+        raise InputError(f"{path}: 'extra.mission' must be an object, got {type(mission).__name__}")
     d["_where"] = str(path)
     return d
 

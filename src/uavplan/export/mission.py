@@ -30,6 +30,30 @@ def load_result(path) -> dict:
             raise InputError(f"{where}: '{key}' must be a non-empty list of finite [x, y, z]")
     if d.get("path") is None:
         raise InputError(f"{where}: the result has no 'path'")
+    legs = ((d.get("extra") or {}).get("mission") or {}).get("legs")
+    if legs is not None:  # a mission's legs are exported leg by leg: each a path of finite points
+        if not isinstance(legs, list) or not all(isinstance(leg, dict) for leg in legs):
+            raise InputError(f"{where}: 'extra.mission.legs' must be a list of objects")
+        for k, leg in enumerate(legs):
+            for key in ("path", "smoothed_path"):
+                v = leg.get(key)
+                if v is None and key == "smoothed_path":
+                    continue
+                try:
+                    a = np.asarray(v, float)
+                except (TypeError, ValueError):
+                    a = np.zeros((0, 3))
+                if a.ndim != 2 or a.shape[1:] != (3,) or len(a) == 0 or not np.all(np.isfinite(a)):
+                    raise InputError(f"{where}: 'extra.mission.legs[{k}].{key}' must be a non-empty list of "
+                                     "finite [x, y, z]")
+        if legs:
+            # the legs are what is exported: they must run from the result's start to its goal
+            first = np.asarray(legs[0]["path"], float)[0]
+            last = np.asarray(legs[-1]["path"], float)[-1]
+            P = np.asarray(d["path"], float)
+            if not (np.allclose(first, P[0], atol=1e-6) and np.allclose(last, P[-1], atol=1e-6)):
+                raise InputError(f"{where}: the mission's legs run from {first.tolist()} to {last.tolist()}, "
+                                 f"its path from {P[0].tolist()} to {P[-1].tolist()}: they do not agree")
     return d
 
 

@@ -81,8 +81,10 @@ def check_world_fingerprint(result: dict, world, where: str = "result", named_by
     if named_by_user:
         return
     expected = result.get("world_fingerprint")
-    if not expected:
+    if expected is None or expected == "":
         return
+    if not isinstance(expected, str):
+        raise InputError(f"{where}: 'world_fingerprint' must be a string, got {type(expected).__name__}")
     got = world_fingerprint(world)
     if got is not None and got != expected:
         name = result.get("world") if isinstance(result.get("world"), str) else "the embedded world"
