@@ -258,6 +258,10 @@ def test_cli_deconflict_check_and_export(tmp_path):
     assert text.count(" ATDIST ") >= 10 and text.count(" ATALT ") == 2
     e = run_cli("export", out, "--format", "bluesky", "--out", tmp_path / "d.scn", cwd=tmp_path)
     assert e.returncode == 0 and "default" in e.stderr  # no origin in the world: the documented default
+    # the plans check-conflicts refused are not exported either: exit 1, one line, no scenario
+    e = run_cli("export", bad, "--format", "bluesky", "--out", tmp_path / "c.scn", cwd=tmp_path)
+    assert e.returncode == 1 and not (tmp_path / "c.scn").exists(), e.stdout + e.stderr
+    assert len(e.stderr.strip().splitlines()) == 1 and "lose separation" in e.stderr and "east - west" in e.stderr
 
 
 def test_cli_fleet_generator(tmp_path):

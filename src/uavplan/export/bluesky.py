@@ -144,14 +144,27 @@ def to_scn(plans, origin=None) -> str:
     return "\n".join(head + body) + "\n"
 
 
+class ConflictsError(Exception):
+    """The plans to export lose separation: the message says where (the CLI exits 1)."""
+
+
 def export_bluesky(plans_path, out, origin=None, world=None) -> dict:
-    """Write the scenario of a plans file; returns {"drones", "origin", "default_origin"}."""
-    from ..fleet import load_plans
+    """Write the scenario of a plans file; returns {"drones", "origin", "default_origin"}.
+    Plans that lose separation raise :class:`ConflictsError` and nothing is written."""
+    from ..fleet import check_conflicts, load_plans
     from pathlib import Path
 
     pf = load_plans(plans_path)
     if not pf.plans:
         raise InputError(f"{plans_path}: no plans to export")
+    # a scenario is what the fleet will fly: plans that lose separation (the independent
+    # exact check of check-conflicts) are refused, as an over-budget mission is
+    found = check_conflicts(pf.plans, pf.separation)
+    if found:
+        c = found[0]
+        raise ConflictsError(f"{plans_path}: the plans lose separation ({len(found)} conflict(s); first {c.a} - {c.b} "
+                             f"at t {c.t_start:.2f}..{c.t_end:.2f} s, horizontal {c.min_horizontal_m:.1f} m, minima "
+                             f"{pf.separation.horizontal_m:g} m / {pf.separation.vertical_m:g} m); nothing written")
     used_default = False
     if origin is None:
         w = None

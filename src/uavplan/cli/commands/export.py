@@ -84,9 +84,13 @@ def run(args) -> int:
 def _bluesky(args, out, origin) -> int:
     import sys
 
-    from ...export.bluesky import export_bluesky
+    from ...export.bluesky import ConflictsError, export_bluesky
 
-    info = export_bluesky(args.result, out, origin=origin, world=args.world)
+    try:
+        info = export_bluesky(args.result, out, origin=origin, world=args.world)
+    except ConflictsError as e:
+        print(f"uavplan: {e}", file=sys.stderr)
+        return 1
     if info["default_origin"]:
         o = info["origin"]
         print(f"uavplan: note: the world has no origin; using the default lat {o['lat']}, lon {o['lon']} "
