@@ -348,6 +348,12 @@ def test_malformed_json_and_bad_plans_exit_2(tmp_path, capsys):
     bad.write_text(json.dumps({"format": "uavplan.plans/1", "plans": [{"id": "a", "samples": {"t": [1, 0],
                                                                                           "p": [[0, 0, 0]] * 2}}]}))
     expect_error(capsys, ["check-conflicts", bad], "increase")
+    # a sample round the Earth or a clock past 1e10 s: exported as waypoints before
+    for t, p in (([0, 1], [[0, 0, 0], [1e300, 1, 1]]), ([0, 1e16], [[0, 0, 0], [1, 1, 1]])):
+        bad.write_text(json.dumps({"format": "uavplan.plans/1", "plans": [{"id": "a", "samples": {"t": t, "p": p}}]}))
+        expect_error(capsys, ["check-conflicts", bad], "samples must lie within 1e+09 m and 1e+10 s")
+        expect_error(capsys, ["export", bad, "--format", "bluesky", "--out", tmp_path / "o.scn"], "samples must lie")
+        assert not (tmp_path / "o.scn").exists()
     expect_error(capsys, ["fleet", "--world", bad, "--missions", "0", "--window", "5", "--out", tmp_path / "x.json"])
 
 

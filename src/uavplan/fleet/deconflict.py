@@ -33,7 +33,7 @@ from ..errors import InputError
 from ..flight.vehicle import load_vehicle
 from .conflicts import check_conflicts
 from .conflicts import warmup as warmup_checker
-from .io import Plan, PlansFile, Separation
+from .io import MAX_CLOCK_S, Plan, PlansFile, Separation
 from .reservation import ReservationTable, clear_of, max_speeds
 from .reservation import warmup as warmup_reservation
 from .routes import RouteConfig, plan_options, trajectory_seconds
@@ -294,11 +294,6 @@ def default_layers(world, missions, sep: Separation, count: int = 4) -> tuple:
     spacing = sep.vertical_m + 5.0
     top = world.hi[2] - 5.0
     return tuple(float(pads + k * spacing) for k in range(1, count + 1) if pads + k * spacing <= top)
-
-
-#: the latest time (s of the common clock) a mission may name: 1e10 s (317 years) keeps
-#: float steps under 2 us, far below the trajectories' 0.1 s samples
-MAX_CLOCK_S = 1e10
 
 
 def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", seed: int = 0, vehicle=None,

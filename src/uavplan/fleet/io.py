@@ -16,6 +16,11 @@ from .._io import read_json
 from ..checks import vec3 as _point  # the one 3-vector check
 from ..errors import InputError
 from ..world import World, load_world
+from ..world.model import MAX_COORD
+
+#: the latest time (s of the common clock) a mission or a plan may name: 1e10 s (317 years)
+#: keeps float steps under 2 us, far below the trajectories' 0.1 s samples
+MAX_CLOCK_S = 1e10
 
 FLEET_FORMAT = "uavplan.fleet/1"
 PLANS_FORMAT = "uavplan.plans/1"
@@ -207,6 +212,10 @@ def plan_from_dict(d, where: str) -> Plan:
         raise InputError(f"{where}: samples need >= 2 times 't' and as many [x, y, z] points 'p'")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
         raise InputError(f"{where}: samples must be finite")
+    # the limits of the rest of the product: coordinates as a world's (MAX_COORD), times as a
+    # mission's clock (a 1e300 m sample was exported as a waypoint round the Earth)
+    if np.abs(p).max() > MAX_COORD or np.abs(t).max() > MAX_CLOCK_S:
+        raise InputError(f"{where}: samples must lie within {MAX_COORD:g} m and {MAX_CLOCK_S:g} s")
     if np.any(np.diff(t) <= 0):
         raise InputError(f"{where}: sample times must increase strictly")
     depart = _number(d.get("depart_s", float(t[0])), f"{where}: depart_s")
