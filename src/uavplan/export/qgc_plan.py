@@ -61,8 +61,8 @@ def to_plan(mission, firmware: str = "px4", vehicle_type: str = "multirotor", cr
         cruise_speed = float(max(mission.leg_speeds)) if mission.leg_speeds is not None and len(mission.leg_speeds) \
             else 15.0
     for name, v in (("cruise speed", cruise_speed), ("hover speed", hover_speed)):
-        if not (v > 0):
-            raise InputError(f"{name} must be positive, got {v}")
+        if not (0 < v <= 150):  # the vehicles' speed range (uavplan.flight.vehicle)
+            raise InputError(f"{name} must be in (0, 150] m/s, got {v}")
     from .speeds import CMD_DO_CHANGE_SPEED, CMD_LAND, CMD_LOITER_UNLIM, CMD_RTL, SPEED_TYPE_GROUND
 
     g, rel = mission.geo, mission.rel_alt

@@ -27,6 +27,11 @@ def _pyproj():
     return pyproj
 
 
+#: the altitudes (m AMSL) an origin on the ground may have: the Dead Sea shore is at -430 m,
+#: Everest at 8,849 m
+ORIGIN_ALT_M = (-1000.0, 10000.0)
+
+
 def parse_origin(text: str, what: str = "--origin") -> dict:
     """'LAT,LON[,ALT]' -> origin dict, validated."""
     parts = [t.strip() for t in str(text).split(",")]
@@ -57,6 +62,9 @@ def check_origin(origin, what: str = "origin") -> dict:
     if not (-90.0 < o["lat"] < 90.0 and -180.0 <= o["lon"] <= 180.0):
         raise InputError(f"{what}: latitude must be in (-90, 90) and longitude in [-180, 180], "
                          f"got {o['lat']}, {o['lon']}")
+    if not (ORIGIN_ALT_M[0] <= o["alt_m"] <= ORIGIN_ALT_M[1]):  # the ground is between these
+        raise InputError(f"{what}: altitude must be in [{ORIGIN_ALT_M[0]:g}, {ORIGIN_ALT_M[1]:g}] m AMSL, "
+                         f"got {o['alt_m']:g}")
     return o
 
 
