@@ -50,7 +50,7 @@ BAD = [
     (["plan", "-o", "p_target=2"], "p_target"),
     (["plan", "-o", "bogus=1"], "unknown option"),
     (["plan", "--seed", "-3"], "seed"),
-    (["plan", "--frobnicate"], "unrecognized arguments"),
+    (["plan", "--frobnicate"], "uavplan: error: unrecognized arguments: --frobnicate"),  # the prefix once
     (["map", "--seed", "1"], "--out"),
 ]
 

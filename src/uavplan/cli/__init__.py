@@ -25,7 +25,8 @@ EXIT_OK, EXIT_NO_PATH, EXIT_BAD_INPUT = 0, 1, 2
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's own default prints usage)
-        raise SystemExit(_fail(f"{self.prog}: {message}"))
+        # a command's parser names its command ("uavplan plan: ..."); the top one's name is the prefix already
+        raise SystemExit(_fail(message if self.prog == "uavplan" else f"{self.prog}: {message}"))
 
 
 def _fail(msg: str) -> int:
