@@ -322,6 +322,17 @@ def test_an_unknown_vehicle_option_exits_2_and_writes_nothing(tmp_path, capsys):
     assert not (tmp_path / "o.json").exists()
 
 
+def test_bad_seed_and_limit_exit_2(tmp_path, capsys):
+    # accepted before, where plan, fleet, scenario and simulate refuse a negative seed
+    fleet = _write_fleet(tmp_path)
+    expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--seed", "-5"], "seed")
+    assert not (tmp_path / "o.json").exists()
+    plans = tmp_path / "p.json"
+    plans.write_text(json.dumps({"format": "uavplan.plans/1", "plans": [
+        {"id": "a", "samples": {"t": [0, 1], "p": [[0, 0, 0], [1, 1, 1]]}}]}))
+    expect_error(capsys, ["check-conflicts", plans, "--limit", "-1"], "--limit")
+
+
 def test_bad_buffer_exits_2(tmp_path, capsys):
     fleet = _write_fleet(tmp_path)
     expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--buffer", "nan"], "buffer_m")

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import check_seed
 from ..errors import InputError
 from ..flight.vehicle import load_vehicle
 from .conflicts import check_conflicts
@@ -316,6 +317,7 @@ def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", 
     if isinstance(separation, dict):
         separation = Separation(separation.get("horizontal_m", 30.0), separation.get("vertical_m", 15.0))
     sep = separation or Separation()
+    seed = check_seed(seed, "seed")
     unknown = sorted(set(settings) - set(DEFAULTS))
     if unknown:
         raise InputError(f"deconflict: unknown setting(s) {', '.join(unknown)} (valid: {', '.join(DEFAULTS)})")

@@ -13,7 +13,11 @@ def register(sub):
 
 
 def run(args) -> int:
+    from ...errors import InputError
     from ...fleet import Separation, check_conflicts, load_plans
+
+    if args.limit < 0:
+        raise InputError(f"--limit must be a non-negative number of conflicts to print, got {args.limit}")
 
     pf = load_plans(args.plans)
     sep = Separation(args.horizontal if args.horizontal is not None else pf.separation.horizontal_m,
