@@ -162,6 +162,11 @@ BAD = [
     (None, "moving obstacle 0"),
     ("popup", "popup 0"),
     ("nan", "radius"),
+    # accepted before: a city-sized mover (its clearance reported as -1e300 m), a clock of
+    # 1e300 s, a misspelt field left at its default
+    ("huge", "radius and height must be at most 10000 m"),
+    ("clock", "trajectory must lie within 1e+09 m and 1e+10 s"),
+    ("field", "unknown field(s) sensor_range"),
 ]
 
 
@@ -176,6 +181,15 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path, capsys, text, needle):
         text = json.dumps(good)
     elif text == "nan":
         good["moving_obstacles"][0]["radius"] = -1
+        text = json.dumps(good)
+    elif text == "huge":
+        good["moving_obstacles"][0]["radius"] = 1e300
+        text = json.dumps(good)
+    elif text == "clock":
+        good["moving_obstacles"][0]["trajectory"]["t"][-1] = 1e300
+        text = json.dumps(good)
+    elif text == "field":
+        good["sensor_range"] = 80  # sensor_range_m
         text = json.dumps(good)
     f = tmp_path / "bad.json"
     f.write_text(text)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..world.model import MAX_COORD
 from .kernels import f64, mover_positions, mover_velocities, step_mover_clearances
 
 SHAPES = ("sphere", "cylinder")
@@ -43,6 +44,11 @@ class Mover:
         return d
 
 
+#: the largest mover (radius, height) and trajectory time a scenario may name
+MAX_MOVER_M = 1e4
+MAX_TIME_S = 1e10
+
+
 def _num(v, what: str, positive: bool = True) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise InputError(f"{what} must be a finite number, got {v!r}")
@@ -60,6 +66,9 @@ def mover_from_dict(d, where: str) -> Mover:
         raise InputError(f"{where}: shape must be 'sphere' or 'cylinder', got {shape!r}")
     radius = _num(d.get("radius"), f"{where}: radius")
     height = _num(d.get("height"), f"{where}: height") if shape == "cylinder" else 0.0
+    # a mover as big as a city is a typo (a 1e300 m sphere reported a clearance of -1e300 m)
+    if radius > MAX_MOVER_M or height > MAX_MOVER_M:
+        raise InputError(f"{where}: radius and height must be at most {MAX_MOVER_M:g} m")
     tr = d.get("trajectory")
     if not isinstance(tr, dict) or "t" not in tr or "p" not in tr:
         raise InputError(f"{where}: trajectory must be an object with 't' and 'p'")
@@ -74,6 +83,8 @@ def mover_from_dict(d, where: str) -> Mover:
         raise InputError(f"{where}: trajectory has a non-finite value")
     if np.any(np.diff(t) <= 0):
         raise InputError(f"{where}: trajectory times must increase strictly")
+    if np.abs(p).max() > MAX_COORD or np.abs(t).max() > MAX_TIME_S:
+        raise InputError(f"{where}: trajectory must lie within {MAX_COORD:g} m and {MAX_TIME_S:g} s")
     return Mover(mid, shape, radius, height, t, p)
 
 

@@ -83,11 +83,19 @@ def _positive(d: dict, key: str, default: float, where: str, high: float | None 
     return float(v)
 
 
+#: the fields of a scenario file (Scenario.to_dict writes them)
+SCENARIO_KEYS = {"format", "world", "start", "goal", "vehicle", "moving_obstacles", "popups", "sensor_range_m",
+                 "rate_hz", "plan", "max_time_s", "meta"}
+
+
 def scenario_from_dict(d, where: str = "scenario", base_dir: Path | None = None) -> Scenario:
     if not isinstance(d, dict):
         raise InputError(f"{where}: expected a JSON object")
     if d.get("format") != SCENARIO_FORMAT:
         raise InputError(f"{where}: 'format' must be {SCENARIO_FORMAT!r}, got {d.get('format')!r}")
+    unknown = sorted(set(d) - SCENARIO_KEYS)  # a misspelt field would be silently left at its default
+    if unknown:
+        raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}")
     w = d.get("world")
     world_ref = None
     if isinstance(w, str):
