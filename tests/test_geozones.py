@@ -242,6 +242,9 @@ def test_start_inside_zone_names_it(tmp_path):
     f = write_zones(tmp_path / "z.json", _zones_of_test(ORIGIN))
     with pytest.raises(InputError, match="inside geozone WALL"):
         uavplan.plan(_world(), start=(140, 200, 20), method="drrt_plus", geozones=f, at=NOON)
+    # a mission's via point too (it said "inside an obstacle or a no-fly zone", no zone named)
+    with pytest.raises(InputError, match=r"via 1 \[140.0, 200.0, 20.0\] is inside geozone WALL"):
+        uavplan.plan(_world(), via=[(140, 200, 20)], method="drrt_plus", geozones=f, at=NOON)
 
 
 def test_cli_plan_and_import_geozones(tmp_path):

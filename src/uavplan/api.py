@@ -115,7 +115,8 @@ def _plan_mission(world, start, goal, via, order, return_home, method, seed, opt
 
         gz, geo_info = geozones_for_plan(options.pop("geozones"), world, options.pop("at", None),
                                          options.pop("avoid_conditional", False),
-                                         pad_m=50.0 + float(options.get("clearance_m") or 0.0))
+                                         pad_m=50.0 + float(options.get("clearance_m") or 0.0),
+                                         stops=list(zip(names, stops)))
         options["no_fly"] = no_fly_obstacles(options.get("no_fly"), world) + gz
     elif options.get("no_fly") is not None:
         options["no_fly"] = no_fly_obstacles(options["no_fly"], world)

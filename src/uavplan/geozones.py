@@ -537,12 +537,14 @@ def zone_obstacles(zones, world, at=None, avoid_conditional: bool = False, pad_m
     return prisms, records, report
 
 
-def geozones_for_plan(path_or_zones, world, at=None, avoid_conditional=False, pad_m=50.0, start=None, goal=None):
-    """What ``plan(..., geozones=...)`` uses: (prisms, params record).  A start or goal
-    inside an avoided zone is an InputError naming the zone."""
+def geozones_for_plan(path_or_zones, world, at=None, avoid_conditional=False, pad_m=50.0, start=None, goal=None,
+                      stops=()):
+    """What ``plan(..., geozones=...)`` uses: (prisms, params record).  A start or goal (or
+    any of ``stops``, ``(name, point)`` pairs: a mission's via points) inside an avoided zone
+    is an InputError naming the zone."""
     zones = read_geozones(path_or_zones) if not isinstance(path_or_zones, list) else path_or_zones
     prisms, records, report = zone_obstacles(zones, world, at, avoid_conditional, pad_m)
-    for name, p in (("start", start), ("goal", goal)):
+    for name, p in (("start", start), ("goal", goal), *stops):
         if p is None:
             continue
         p = np.asarray(p, float)
