@@ -45,7 +45,7 @@ def run(args) -> int:
     if args.format == "bluesky":
         return _bluesky(args, out, origin)
     if not (args.tolerance >= 0 and args.tolerance < 1e6):
-        raise InputError(f"--tolerance must be a non-negative number of metres, got {args.tolerance}")
+        raise InputError(f"--tolerance must be a number of metres in [0, 1e6), got {args.tolerance}")
     opts = {}
     if args.format == "plan":
         opts = dict(firmware=args.firmware, vehicle_type=args.vehicle_type, cruise_speed=args.cruise_speed,

@@ -65,7 +65,7 @@ def run(args) -> int:
         if args.format not in fmts:
             raise InputError(f"{flag} does not apply to the {args.format} importer")
         if not (val > 0 and val < 1e6):
-            raise InputError(f"{flag} must be a positive number of metres, got {val}")
+            raise InputError(f"{flag} must be a positive number of metres below 1e6, got {val}")
         opts[name] = val
     if args.height_policy:
         if args.format not in ("geojson", "osm"):
