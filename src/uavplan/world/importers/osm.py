@@ -9,6 +9,7 @@ keep their whole outline (pyrosm's ``complete_relations``).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from ...errors import InputError
@@ -29,17 +30,27 @@ def read(path, storey_m: float = STOREY_M, default_height_m: float = DEFAULT_HEI
         import pyrosm
     except ImportError:
         raise InputError("the osm importer needs pyrosm: pip install 'uavplan[osm]'") from None
+    if bounding_box:
+        lon0, lat0, lon1, lat1 = (float(v) for v in bounding_box)
+        if not (-180 <= lon0 < lon1 <= 180 and -90 <= lat0 < lat1 <= 90):
+            # pyrosm's own answer to a window off the map is a parse error: said as a bad file
+            raise InputError(f"{where}: the bounding box must be LON0,LAT0,LON1,LAT1 in degrees with "
+                             f"lon0 < lon1 in [-180, 180] and lat0 < lat1 in [-90, 90], got {list(bounding_box)}")
     try:
-        if bounding_box:
-            # complete relations: a building cut by the window keeps its whole outline
-            osm = pyrosm.OSM(str(p), bounding_box=list(bounding_box), complete_relations=True)
-        else:
-            osm = pyrosm.OSM(str(p))
-        gdf = osm.get_buildings()
+        with warnings.catch_warnings():
+            # pyrosm warns (several lines) where it finds nothing in the window: that is said below, in one
+            warnings.simplefilter("ignore")
+            if bounding_box:
+                # complete relations: a building cut by the window keeps its whole outline
+                osm = pyrosm.OSM(str(p), bounding_box=list(bounding_box), complete_relations=True)
+            else:
+                osm = pyrosm.OSM(str(p))
+            gdf = osm.get_buildings()
     except Exception as e:  # pyrosm raises plain exceptions (and OSError) for bad files
         raise InputError(f"{where}: cannot read as OSM PBF ({type(e).__name__}: {e})") from None
     if gdf is None or len(gdf) == 0:
-        raise InputError(f"{where}: no buildings in this OSM file")
+        raise InputError(f"{where}: no buildings in this OSM file" + (f" within the bounding box {list(bounding_box)}"
+                                                                       if bounding_box else ""))
     cols = [c for c in TAGS if c in gdf.columns]
     feats = []
     columns = {c: gdf[c].tolist() for c in cols}
