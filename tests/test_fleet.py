@@ -289,6 +289,7 @@ def test_cli_fleet_generator(tmp_path):
      "earliest_s"),
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5]}] * 2}, "duplicate"),
     ({"separation": {"horizontal_m": -1}}, "separation"),
+    ({"separation": {"horizontal_m": 1e300}}, "separation horizontal_m must be at most 1e5 m"),
     # a clock too large for 0.1 s samples: plans its own check refused were written (exit 0)
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "earliest_s": 1e300, "latest_s": 1e301}]},
      "latest_s <= 1e+10"),

@@ -169,6 +169,10 @@ def test_ed269_reader():
                       "horizontalProjection": {"type": "Circle", "center": [24.94, 60.165], "radius": 40}}],
         "applicability": [{"permanent": "NO", "startDateTime": "2026-01-01T00:00:00Z",
                            "endDateTime": "2026-02-01T00:00:00Z"}]}]}
+    big = json.loads(json.dumps(d))
+    big["features"][0]["geometry"][0]["horizontalProjection"]["radius"] = 1e12
+    with pytest.raises(InputError, match="circle radius must be a positive number of metres up to 1e6"):
+        parse_geozones(big)
     z = parse_geozones(d)[0]
     assert z.type == "REQ_AUTHORIZATION" and z.volumes[0].upper_m == pytest.approx(300 * 0.3048)
     # a feature with no volume beside a good one: refused, not dropped without a word

@@ -272,8 +272,9 @@ def _shape(geom, where, probs):
 
 
 def _radius(r, where, probs):
-    if isinstance(r, bool) or not isinstance(r, (int, float)) or not (math.isfinite(r) and r > 0):
-        probs.add(where, f"circle radius must be a positive number of metres, got {_short(r)}")
+    if isinstance(r, bool) or not isinstance(r, (int, float)) or not (math.isfinite(r) and 0 < r <= 1e6):
+        # 1,000 km: a zone larger than a country is a unit slip (feet, or metres for km)
+        probs.add(where, f"circle radius must be a positive number of metres up to 1e6, got {_short(r)}")
         return None
     return float(r)
 

@@ -38,6 +38,8 @@ class Separation:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise InputError(f"separation {name} must be a positive number, got {v!r}")
+            if v > 1e5:  # 100 km: every pair of a city's drones would conflict
+                raise InputError(f"separation {name} must be at most 1e5 m, got {v!r}")
 
     def to_dict(self) -> dict:
         return {"horizontal_m": float(self.horizontal_m), "vertical_m": float(self.vertical_m)}
