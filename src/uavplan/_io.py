@@ -145,10 +145,9 @@ def read_result_file(path) -> dict:
         v = d.get(key)
         if v is not None and not isinstance(v, kind):
             raise InputError(f"{path}: '{key}' must be {what}, got {type(v).__name__}")
-    for key in ("geozones", "no_fly"):
-        v = d.get("params", {}) or {}
-        v = v.get(key)
-        kind, what = (dict, "an object") if key == "geozones" else (list, "a list")
+    params = d.get("params") or {}
+    for key, kind, what in (("geozones", dict, "an object"), ("no_fly", list, "a list")):
+        v = params.get(key)
         if v is not None and not isinstance(v, kind):
             raise InputError(f"{path}: 'params.{key}' must be {what}, got {type(v).__name__}")
     mission = (d.get("extra") or {}).get("mission")
