@@ -101,6 +101,8 @@ def test_cell_skip_changes_no_chain_answer(seed):
             c[2] = rng.choice(zs)
         pts = c + np.cumsum(rng.normal(0, 2.0, (6, 3)), axis=0) * (rng.random() < 0.5, 1, 1)
         pts = np.clip(pts, (0, 0, 0), (200, 200, 80))
+        if rng.random() < 0.5:  # level with the roof or floor height drawn: where the skip decides
+            pts[:, 2] = c[2]
         ok = C.chain_free(cm, pts, 0, len(pts))
         assert ok == C.chain_free(ref, pts, 0, len(pts))
         lo, hi = pts.min(0), pts.max(0)
