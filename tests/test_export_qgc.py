@@ -216,7 +216,8 @@ def test_export_refuses_badly_typed_result_fields(tmp_path):
     # an origin off the ground's altitudes, a speed no multirotor flies: exported as given before
     for opts, needle in ((["--origin", "60,24,1e12"], "altitude must be in [-1000, 10000] m AMSL"),
                          (["--origin", "60,24,0", "--cruise-speed", "1e9"], "cruise speed must be in (0, 150] m/s"),
-                         (["--origin", "60,24,0", "--hover-speed", "0"], "hover speed must be in (0, 150] m/s")):
+                         (["--origin", "60,24,0", "--hover-speed", "0"], "hover speed must be in (0, 150] m/s"),
+                         (["--origin", "60,24,0", "--tolerance", "1e12"], "--tolerance must be a number of metres in [0, 1e6)")):
         assert_one_line_error(run_cli("export", rf, "--format", "plan", *opts, "--out", out), needle)
         assert not out.exists()
     assert run_cli("export", rf, "--format", "plan", "--origin", "60,24,0", "--out", out).returncode == 0
