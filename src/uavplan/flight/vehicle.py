@@ -74,10 +74,10 @@ _POSITIVE = ("mass_kg", "max_speed_ms", "max_airspeed_ms", "max_climb_ms", "max_
 _NON_NEGATIVE = ("payload_kg", "radius_m")
 #: the accepted range of each figure: wide enough for any multirotor, narrow enough that
 #: the trajectory and the energy stay finite numbers (a 1e300 kg vehicle's energy is NaN,
-#: a 1e-300 m/s limit divides by zero)
+#: a 1e-300 m/s limit divides by zero); a jerk of 1e9 m/s^3 is "no jerk limit" (tests, bench_trajectory)
 _RANGE = {"mass_kg": (1e-3, 1e4), "payload_kg": (0.0, 1e4), "max_speed_ms": (0.1, 150.0),
           "max_airspeed_ms": (0.1, 150.0), "max_climb_ms": (0.1, 100.0), "max_descent_ms": (0.1, 100.0),
-          "max_accel_ms2": (0.1, 200.0), "max_jerk_ms3": (0.1, 1e4), "battery_wh": (1e-3, 1e6),
+          "max_accel_ms2": (0.1, 200.0), "max_jerk_ms3": (0.1, 1e9), "battery_wh": (1e-3, 1e6),
           "radius_m": (0.0, 100.0)}
 
 BUILTINS: dict[str, Vehicle] = {
