@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from cli_util import assert_one_line_error, run_cli
+from cli_util import assert_one_line_error, expect_error, run_cli
 
 
 def test_map_then_plan(tmp_path):
@@ -98,3 +98,46 @@ def test_planners_listing():
     assert p.returncode == 0 and "drrt" in p.stdout and "p_target" in p.stdout
     p = run_cli("planners", "--json")
     assert json.loads(p.stdout)["planners"]
+
+
+def test_negative_coordinates_need_no_equals_sign(tmp_path):
+    # argparse took "-50,-40,10" for an option ("expected one argument"): only --start=-50,... worked
+    from uavplan.world.model import Box, World
+
+    wf = tmp_path / "w.json"
+    World((-100, -100, 0), (100, 100, 50), [Box((-10, -10, 0), (10, 10, 30))]).to_json(wf)
+    p = run_cli("plan", "--world", wf, "--start", "-50,-40,10", "--goal", "50,-0.5e1,10",
+                "--out", tmp_path / "r.json")
+    assert p.returncode == 0, p.stderr
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["start"] == [-50.0, -40.0, 10.0] and r["goal"] == [50.0, -5.0, 10.0]
+    p = run_cli("plan", "--world", wf, "--start", "-500,-40,10", "--goal", "50,-5,10", "--out", tmp_path / "s.json")
+    assert_one_line_error(p, "start [-500.0, -40.0, 10.0] is outside the bounds")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["view", "r.json", "--out", "v.png"], "--out v.png: a page is written as .html or .htm"),
+    (["map", "--seed", "1", "--out", "w.txt"], "a world file is written as .json"),
+    (["map", "--seed", "1", "--out", "w"], "not a name without a suffix"),
+    (["plan", "--png", "p.html"], "--png p.html: the figure is written as .png or .svg"),
+    (["plan", "--html", "p.png"], "--html p.png"),
+    (["plan", "--out", "r.plan"], "a result is written as .json"),
+    (["fly", "r.json", "--out", "t.json", "--png", "t.jpg"], "--png t.jpg"),
+    (["fly", "r.json", "--out", "t.txt"], "a trajectory is written as .csv or .json"),
+    (["export", "r.json", "--format", "kml", "--out", "m.plan"], "kml output is written as .kml, not .plan"),
+    (["export", "r.json", "--format", "plan", "--out", "m.PLAN.json"], "plan output is written as .plan"),
+    (["scenario", "--out", "s.html"], "a scenario is written as .json"),
+    (["simulate", "s.json", "--out", "log.csv"], "a flight log is written as .json"),
+    (["fleet", "--world", "w.json", "--missions", "2", "--window", "9", "--out", "f.csv"], "a fleet file"),
+    (["deconflict", "f.json", "--out", "p.csv"], "a plans file is written as .json"),
+    (["bench", "--out", "b.json"], "the results table is written as .csv"),
+])
+def test_an_output_named_for_another_format_is_refused(tmp_path, monkeypatch, capsys, args, needle):
+    monkeypatch.chdir(tmp_path)
+    expect_error(capsys, args, needle)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_output_suffixes_in_any_case(tmp_path):
+    p = run_cli("map", "--seed", "1", "--out", tmp_path / "W.JSON")
+    assert p.returncode == 0 and (tmp_path / "W.JSON").is_file()

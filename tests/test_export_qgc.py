@@ -175,7 +175,7 @@ def test_export_refuses_failed_and_malformed_results(tmp_path):
     failed.write_text(json.dumps({"format": "uavplan.result/1", "success": False, "message": "no path",
                                   "path": []}))
     assert_one_line_error(run_cli("export", failed, "--format", "plan", "--out", tmp_path / "m.plan"),
-                          "planning failed")
+                          "a failed plan", "no path to export")
     bad = tmp_path / "b.json"
     bad.write_text('{"format": "uavplan.world/1"}')
     assert_one_line_error(run_cli("export", bad, "--format", "wpl", "--out", tmp_path / "m.wpl"), "not a uavplan.result/1")

@@ -292,7 +292,12 @@ def test_cli_fleet_generator(tmp_path):
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [1e9, 50, 5]}]}, "outside"),
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "earliest_s": 50, "latest_s": 10}]},
      "earliest_s"),
-    ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5]}] * 2}, "duplicate"),
+    ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5]}] * 2},
+     "missions[1]: duplicate id 'a' (missions[0])"),
+    # an id left out is m<index>: one a user gave first is named as taken (it said "duplicate id")
+    ({"missions": [{"id": "m2", "start": [0, 50, 5], "goal": [10, 50, 5]}, {"start": [0, 50, 5], "goal": [9, 50, 5]},
+                   {"start": [0, 50, 5], "goal": [8, 50, 5]}]}, "missions[2]: its id by default, 'm2', is taken "
+                                                                  "(missions[0])"),
     ({"separation": {"horizontal_m": -1}}, "separation"),
     ({"separation": {"horizontal_m": 1e300}}, "separation horizontal_m must be at most 1e5 m"),
     # a clock too large for 0.1 s samples: plans its own check refused were written (exit 0)
@@ -303,7 +308,8 @@ def test_cli_fleet_generator(tmp_path):
     # a vehicle that is none, a start or a stop inside a building: bad input, not "unplanned" (exit 1)
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "vehicle": "matrice1OO"}]},
      "mission a: matrice1OO: no such vehicle"),
-    ({"missions": [{"id": "a", "start": [0, 20, 5], "goal": [10, 50, 5]}]}, "mission a: start [0.0, 20.0, 5.0] is inside"),
+    ({"missions": [{"id": "a", "start": [0, 20, 5], "goal": [10, 50, 5]}]},
+     "fleet.json: mission a: start [0.0, 20.0, 5.0] is inside"),  # the file named (it was not)
     ({"missions": [{"id": "a", "start": [0, 50, 5], "goal": [10, 50, 5], "via": [[5, 80, 5]]}]},
      "mission a: via[0] [5.0, 80.0, 5.0] is inside an obstacle"),
     ({"world": "nowhere.json"}, "nowhere.json"),
@@ -343,6 +349,10 @@ def test_bad_buffer_exits_2(tmp_path, capsys):
     fleet = _write_fleet(tmp_path)
     expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--buffer", "nan"], "buffer_m")
     expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--buffer", "-3"], "buffer_m")
+    # 1,000 km: every mission was "unplanned" (exit 1) where a 1e6 m separation is bad input
+    expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--buffer", "1e9"], "up to 1e5")
+    # an empty --layers was taken for "not given" (the default layers)
+    expect_error(capsys, ["deconflict", fleet, "--out", tmp_path / "o.json", "--layers", ""], "--layers")
     assert not (tmp_path / "o.json").exists()
 
 
@@ -422,3 +432,29 @@ def test_bluesky_replay_has_no_loss_of_separation(tmp_path):
     res = json.loads(p.stdout.split("RESULT", 1)[1])
     assert res["max_aircraft"] == 2 and res["samples"] > 10
     assert res["los_pairs"] == 0, res
+
+
+def test_a_plan_through_a_building_is_found_and_not_exported(tmp_path):
+    # a plans file edited by hand (one sample moved into a building) passed check-conflicts
+    # (exit 0) and was exported to BlueSky: a scenario that flies a drone through a wall
+    fleet = _write_fleet(tmp_path)
+    out = tmp_path / "plans.json"
+    assert run_cli("deconflict", fleet, "--out", out, cwd=tmp_path).returncode == 0
+    c = run_cli("check-conflicts", out, cwd=tmp_path)
+    assert c.returncode == 0 and "0 plan(s) enter an obstacle" in c.stdout, c.stdout + c.stderr
+    d = json.loads(out.read_text())
+    p = d["plans"][0]["samples"]["p"]
+    k = len(p) // 2
+    p[k] = [200.0, 20.0, 30.0]  # the middle of the south row of buildings (street_world)
+    box_lo, box_hi = np.array([0, 0, 0]), np.array([400, 40, 60])
+    assert np.all(box_lo < p[k]) and np.all(np.array(p[k]) < box_hi)
+    bad = tmp_path / "through.json"
+    bad.write_text(json.dumps(d))
+    c = run_cli("check-conflicts", bad, cwd=tmp_path)
+    assert c.returncode == 1 and f"east enters an obstacle in segment {k - 1}" in c.stdout, c.stdout + c.stderr
+    e = run_cli("export", bad, "--format", "bluesky", "--out", tmp_path / "t.scn", "--origin", "60.17,24.94",
+                cwd=tmp_path)
+    assert e.returncode == 2 and not (tmp_path / "t.scn").exists(), e.stdout + e.stderr
+    assert len(e.stderr.strip().splitlines()) == 1 and "plan east enters an obstacle" in e.stderr
+    # the file's positions are the planner's own (unrounded): every plan is free under the exact oracle
+    assert_free(street_world(), load_plans(out).plans)

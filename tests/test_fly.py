@@ -292,3 +292,35 @@ def test_centimetre_vertical_reversals_are_levelled_where_free():
     dense2, _ = densify(w2, P)
     assert first_bad_segment(w2, dense2) == -1
     assert dense2[np.argmin(np.abs(dense2[:, 0] - 150.0)), 2] == pytest.approx(20.01)
+
+
+def test_a_path_through_a_building_is_not_flown(planned, tmp_path):
+    # a result edited by hand (or planned in another world) was flown as given: a trajectory
+    # through a building, written to a file with exit 0
+    w, r, rf, d = planned
+    b = np.asarray(w.boxes[0], float)
+    lo, hi = b[:3], b[3:]
+    mid = (lo + hi) / 2
+    z = (lo[2] + hi[2]) / 2
+    a = np.array([lo[0] - 5.0, mid[1], z])
+    c = np.array([hi[0] + 5.0, mid[1], z])  # straight through the box's middle
+    assert lo[0] < mid[0] < hi[0] and lo[1] < mid[1] < hi[1] and lo[2] < z < hi[2]
+    bad = json.loads(rf.read_text())
+    bad["smoothed_path"] = [a.tolist(), c.tolist()]
+    bf = tmp_path / "through.json"
+    bf.write_text(json.dumps(bad))
+    p = run_cli("fly", bf, "--out", tmp_path / "t.csv")
+    assert p.returncode == 1 and "segment 0 of the path" in p.stdout and "not flown" in p.stdout, p.stdout
+    assert not (tmp_path / "t.csv").exists()
+    # export refused it already; its message now names the file (it named none)
+    p = run_cli("export", bf, "--format", "csv", "--out", tmp_path / "m.csv")
+    assert p.returncode == 2 and "through.json: the path to export is not collision-free" in p.stderr, p.stderr
+    assert not (tmp_path / "m.csv").exists()
+    f = uavplan.fly(np.array([a, c]), world=w)
+    assert not f.success and f.trajectory is None and "enters an obstacle" in f.message
+    import dataclasses
+
+    with pytest.raises(uavplan.InputError, match="enters an obstacle"):
+        dataclasses.replace(r, smoothed_path=np.array([a, c])).trajectory(world=w)
+    # without a world there is nothing to check against: flown as given (documented)
+    assert uavplan.fly(np.array([a, c])).success

@@ -259,7 +259,7 @@ def test_planned_path_stays_out_of_active_zones(tmp_path, at):
 
 def test_start_inside_zone_names_it(tmp_path):
     f = write_zones(tmp_path / "z.json", _zones_of_test(ORIGIN))
-    with pytest.raises(InputError, match="inside geozone WALL"):
+    with pytest.raises(InputError, match=r"inside geozone WALL \(PROHIBITED\) of .*z.json"):  # and its file
         uavplan.plan(_world(), start=(140, 200, 20), method="drrt_plus", geozones=f, at=NOON)
     # a mission's via point too (it said "inside an obstacle or a no-fly zone", no zone named)
     with pytest.raises(InputError, match=r"via 1 \[140.0, 200.0, 20.0\] is inside geozone WALL"):

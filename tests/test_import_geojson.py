@@ -196,3 +196,21 @@ def test_too_large_options_are_said_to_be_too_large(shared_data, tmp_path):
         assert_one_line_error(run_cli("import", "geojson", src, "--out", out, flag, "1e12"),
                               f"{flag} must be a positive number of metres below 1e6, got 1000000000000.0")
     assert not out.exists()
+
+
+def test_unusable_heights_are_given_the_default_and_said_to_be_unusable(tmp_path):
+    # a height tag that is there but unusable was counted with the buildings that "had no
+    # height or levels"; a height of 1e308 stopped the import with a message naming no file
+    feats = [_feat(_square(24.90, 60.10), height=-10),
+             _feat(_square(24.91, 60.10), height="tall"),
+             _feat(_square(24.92, 60.10), height=1e308),
+             _feat(_square(24.93, 60.10), **{"building:levels": 1e9}),
+             _feat(_square(24.94, 60.10)),
+             _feat(_square(24.95, 60.10), height=0, **{"building:levels": 3})]
+    w, rep = import_world("geojson", _write(tmp_path, feats), storey_m=3.0, default_height_m=8)
+    assert dict(rep.heights) == {"unusable": 4, "default": 1, "building:levels": 1}
+    assert sorted(p.zmax for p in w.prisms) == pytest.approx([8.0] * 5 + [9.0])
+    notes = " ".join(rep.notes)
+    assert "1 of 6 buildings had no height or levels" in notes
+    assert "4 of 6 buildings had a height or levels that cannot be used (feature 0: height -10; feature 1: " \
+           "height 'tall'; feature 2: height 1e+308; ...: not a positive number of metres up to 10,000)" in notes

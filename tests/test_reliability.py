@@ -77,22 +77,27 @@ def _same_file_cases(tmp_path, w, r):
     link.symlink_to(w)
     gif_link = tmp_path / "link.gif"
     gif_link.symlink_to(w)
-    other = tmp_path / "sub" / ".." / w.name  # another spelling
     (tmp_path / "sub").mkdir(exist_ok=True)
     csv = tmp_path / "b.csv"
     csv.write_text("x\n")
+    # outputs must be named for what they hold (.png, .html, .csv): links so named to the inputs
+    links = {}
+    for name, target in (("w.png", w), ("x.png", tmp_path / "x.json"), ("y.html", tmp_path / "y.json"),
+                         ("r.csv", r), ("w.csv", w), ("r.html", r), ("w.html", w)):
+        links[name] = tmp_path / "sub" / name
+        links[name].symlink_to(target)  # x.json and y.json do not exist: links to new paths
     return [
         (["plan", "--world", w, "--out", w], w),
         (["plan", "--world", w, "--out", link], w),
-        (["plan", "--world", w, "--png", other], w),
-        (["plan", "--world", w, "--out", tmp_path / "x.json", "--png", tmp_path / "x.json"], None),
-        (["plan", "--world", w, "--out", tmp_path / "y.json", "--html", tmp_path / "sub" / ".." / "y.json"], None),
+        (["plan", "--world", w, "--png", tmp_path / "sub" / ".." / "sub" / "w.png"], w),
+        (["plan", "--world", w, "--out", tmp_path / "x.json", "--png", links["x.png"]], None),
+        (["plan", "--world", w, "--out", tmp_path / "y.json", "--html", links["y.html"]], None),
         (["table", csv, "--out", csv], csv),
-        (["export", r, "--format", "csv", "--out", r], r),
-        (["export", r, "--format", "csv", "--out", w], w),  # the world the result names
-        (["export", r, "--format", "csv", "--world", w, "--out", link], w),
-        (["view", r, "--out", r], r),
-        (["view", r, "--out", tmp_path / ".." / tmp_path.name / w.name], w),  # the world r names, respelt
+        (["export", r, "--format", "csv", "--out", links["r.csv"]], r),
+        (["export", r, "--format", "csv", "--out", links["w.csv"]], w),  # the world the result names
+        (["export", r, "--format", "csv", "--world", w, "--out", links["w.csv"]], w),
+        (["view", r, "--out", links["r.html"]], r),
+        (["view", r, "--out", tmp_path / ".." / tmp_path.name / "sub" / "w.html"], w),  # the world r names, respelt
         (["animate", r, "--world", w, "--out", gif_link], w),
         (["import", "geojson", w, "--out", w], w),
         (["bench", "--planner", "drrt", "--out", tmp_path / "bb.csv", "--ompl-log", tmp_path / "bb.csv"], None),

@@ -285,3 +285,30 @@ def test_airspace_and_ground_render_in_headless_chromium(chromium, tmp_path):  #
     for name in ("ground (DEM)", "ground profile", "exported waypoints", "via points", "no-fly zones",
                  "clearance 2 m"):
         assert name in rep.probe["text"], name  # each layer has its legend entry on the page
+
+
+def test_dem_sentinel_values_and_points_below_the_ground(tmp_path):
+    # a no-data value the file does not declare (1e30 here) was taken for ground: the error
+    # then blamed a building's height ("prism zmin/zmax ... beyond the largest coordinate")
+    west, north = X0 - 100, Y0 + 300
+    z = np.full((80, 100), 10.0, "float32")
+    z[40, 50] = 1e30
+    bad = tmp_path / "sentinel.tif"
+    with rasterio.open(bad, "w", driver="GTiff", height=80, width=100, count=1, dtype="float32", crs="EPSG:3067",
+                       transform=_transform(west, north, 5.0)) as ds:
+        ds.write(z, 1)
+    with pytest.raises(uavplan.InputError, match=r"sentinel.tif: the DEM holds an elevation of 1e\+30 m"):
+        uavplan.plan(_world(), (10, 100, 20), (290, 100, 20), method="drrt_plus", dem=bad)
+    # a start under the hill was "inside an obstacle", or "outside the bounds" below the world's old floor
+    dem = write_dem(tmp_path / "hill.tif", 30.0)
+    ground = float(_ground([(150.0, 100.0)], 30.0)[0])
+    import re
+
+    for z0 in (5.0, -5.0):
+        with pytest.raises(uavplan.InputError, match=rf"start \[150.0, 100.0, {z0}\] is [0-9.]+ m below "
+                                                     rf"the ground of the DEM hill.tif") as e:
+            uavplan.plan(_world(), (150, 100, z0), (290, 100, 20), method="drrt_plus", dem=dem)
+        depth = float(re.search(r"is ([0-9.]+) m below", str(e.value)).group(1))
+        assert depth == pytest.approx(ground - z0, abs=0.2)  # bilinear on 5 m pixels against the analytic hill
+    with pytest.raises(uavplan.InputError, match="goal .* below the ground"):
+        uavplan.plan(_world(), (10, 100, 20), (150, 100, ground - 0.5), method="drrt_plus", dem=dem)

@@ -95,12 +95,34 @@ def _plan_on_terrain(world, start, goal, method, seed, options) -> PlanResult:
     cell = options.pop("terrain_cell_m", DEFAULT_CELL_M)
     ceiling = options.pop("ceiling_m", None)
     terrain = load_terrain(dem, world.origin, (world.lo[:2], world.hi[:2]))
+    _above_ground(world, terrain, world.start if start is None else start, "start")
+    _above_ground(world, terrain, world.goal if goal is None else goal, "goal")
     tw = terrain_world(world, terrain, ceiling, cell)
     r = plan(tw, start, goal, method=method, seed=seed, **options)
     r.params.update(dem=str(dem), dem_fingerprint=terrain.fingerprint, terrain_cell_m=float(cell), ceiling_m=ceiling,
                     ceiling_reference="AGL (DEM)")
     r.planned_world = world
     return r
+
+
+def _above_ground(world, terrain, p, what: str) -> None:
+    """A start or goal under the DEM's ground is refused by name (the world on the ground
+    would call it "outside the bounds" or "inside an obstacle").  Points off the world's
+    footprint or not three finite numbers are left to plan()'s own checks."""
+    from .geopoint import GeoPoint
+
+    if isinstance(p, GeoPoint):
+        return  # placed by its own altitude reference (AGL points sit on the ground)
+    try:
+        q = vec3(p, what)
+    except InputError:
+        return
+    if not (np.all(q[:2] >= world.lo[:2]) and np.all(q[:2] <= world.hi[:2])):
+        return
+    ground = float(terrain.ground_z(q[None, :2])[0])
+    if q[2] < ground:
+        raise InputError(f"{what} {q.tolist()} is {ground - q[2]:.3g} m below the ground of the DEM "
+                         f"{Path(terrain.path).name} (ground at z = {ground:.3g} m there)")
 
 
 def _plan_mission(world, start, goal, via, order, return_home, method, seed, options) -> PlanResult:

@@ -7,6 +7,7 @@ raises :class:`uavplan.errors.InputError` with one line saying what was expected
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -18,6 +19,12 @@ SEED_LIMIT = 2**32
 
 _TRUE = ("true", "1", "yes")
 _FALSE = ("false", "0", "no")
+
+
+def is_finite_number(value) -> bool:
+    """A real, finite number (numpy's too), and not a bool (True is an int to Python, never
+    a length or a speed to a user)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
 
 
 def check_seed(seed, what: str = "seed") -> int:

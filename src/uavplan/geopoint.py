@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import is_finite_number
 from .errors import InputError
 
 REFS = ("AGL", "AMSL")
@@ -39,8 +40,7 @@ class GeoPoint:
     def __post_init__(self):
         for k in ("lat", "lon", "alt"):
             v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not math.isfinite(float(v)):
+            if not is_finite_number(v):
                 raise InputError(f"GeoPoint {k} must be a finite number, got {v!r}")
         ref = str(self.ref).upper()
         if ref not in REFS:

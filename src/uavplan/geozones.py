@@ -41,6 +41,7 @@ from datetime import datetime, time, timezone
 
 import numpy as np
 
+from .checks import is_finite_number
 from .errors import InputError
 
 FT = 0.3048
@@ -235,7 +236,7 @@ def _layer(layer, where, probs, ed269=False):
         v, ref = layer.get(k), layer.get(ref_k, "AGL")
         if v is None and k == keys[0]:
             v = 0.0  # no lower limit: from the ground
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if not is_finite_number(v):
             probs.add(f"{where}.{k}", f"must be a number, got {_short(v)}")
             return None
         if ref not in REFERENCES:
@@ -272,7 +273,7 @@ def _shape(geom, where, probs):
 
 
 def _radius(r, where, probs):
-    if isinstance(r, bool) or not isinstance(r, (int, float)) or not (math.isfinite(r) and 0 < r <= 1e6):
+    if not (is_finite_number(r) and 0 < r <= 1e6):
         # 1,000 km: a zone larger than a country is a unit slip (feet, or metres for km)
         probs.add(where, f"circle radius must be a positive number of metres up to 1e6, got {_short(r)}")
         return None
@@ -478,6 +479,11 @@ def volume_local_polygon(vol: Volume, frame):
     return shapely.make_valid(shapely.transform(vol.shape, to_local))
 
 
+def _need_origin(world) -> None:
+    if world is None or not world.origin:
+        raise InputError("geozones (lon/lat) need a geo-referenced world (with 'origin')")
+
+
 def zone_obstacles(zones, world, at=None, avoid_conditional: bool = False, pad_m: float = 50.0,
                    ground_amsl_m: float | None = None):
     """(prisms, zone records, report): the zones that are obstacles at ``at`` (default now).
@@ -489,8 +495,7 @@ def zone_obstacles(zones, world, at=None, avoid_conditional: bool = False, pad_m
     from .world.frame import LocalFrame
     from .world.footprints import polygonal_parts, prisms_from_polygon
 
-    if world is None or not world.origin:
-        raise InputError("geozones (lon/lat) need a geo-referenced world (with 'origin')")
+    _need_origin(world)
     at = datetime.now(timezone.utc) if at is None else parse_datetime(at)
     frame = LocalFrame.from_origin(world.origin)
     ground = float(world.origin.get("alt_m", 0.0)) if ground_amsl_m is None else float(ground_amsl_m)
@@ -548,8 +553,7 @@ def geozones_for_plan(path_or_zones, world, at=None, avoid_conditional=False, pa
     any of ``stops``, ``(name, point)`` pairs: a mission's via points) inside an avoided zone
     is an InputError naming the zone."""
     zones = read_geozones(path_or_zones) if not isinstance(path_or_zones, list) else path_or_zones
-    if world is None or not world.origin:  # the world's and --at's errors: not the file's
-        raise InputError("geozones (lon/lat) need a geo-referenced world (with 'origin')")
+    _need_origin(world)  # the world's and --at's errors first: they are not the file's
     at = None if at is None else parse_datetime(at)
     try:
         prisms, records, report = zone_obstacles(zones, world, at, avoid_conditional, pad_m)
@@ -563,7 +567,8 @@ def geozones_for_plan(path_or_zones, world, at=None, avoid_conditional=False, pa
         p = np.asarray(p, float)
         for pr, rec in _prism_records(prisms, records):
             if pr.zmin <= p[2] <= pr.zmax and _in_rings(p[:2], pr.rings):
-                raise InputError(f"{name} {p.tolist()} is inside geozone {rec['identifier']} ({rec['type']})")
+                raise InputError(f"{name} {p.tolist()} is inside geozone {rec['identifier']} ({rec['type']})"
+                                 + ("" if isinstance(path_or_zones, list) else f" of {path_or_zones}"))
     info = report.to_dict()
     info["obstacles"] = records
     info["source"] = None if isinstance(path_or_zones, list) else str(path_or_zones)

@@ -50,6 +50,10 @@ _MARGIN_PX = 3  # pixels read beyond the world's footprint: the bilinear stencil
 _CACHE_SIZE = 4
 _CURVE_PX = 0.01  # pixels added to each window for the curvature of the local -> raster mapping
 
+#: the largest |elevation| a DEM may hold (m AMSL): the Earth's ground lies within -11 km..+9 km,
+#: so a larger value is an undeclared no-data sentinel (1e30, -3.4e38, -32768 m...)
+MAX_ELEVATION_M = 12_000.0
+
 
 def dem_fingerprint(path) -> str:
     """``sha256:<hex>`` of the DEM file's bytes (what results store and are checked against)."""
@@ -133,6 +137,11 @@ class Terrain:
             z[z == nodata] = np.nan
         if not np.any(np.isfinite(z)):
             raise InputError(f"{path}: the DEM holds no elevation values")
+        worst = float(np.nanmax(np.abs(z)))
+        if worst > MAX_ELEVATION_M:
+            v = float(z.flat[int(np.nanargmax(np.abs(z)))])
+            raise InputError(f"{path}: the DEM holds an elevation of {v:.6g} m, beyond "
+                             f"+-{MAX_ELEVATION_M:,.0f} m (a no-data value the file does not declare?)")
         self.z = z
 
     def _window_of(self, bounds, h, w, Window):

@@ -16,6 +16,7 @@ import importlib
 import json
 import os
 import pkgutil
+import re
 import sys
 
 from ..errors import InputError, PlanningLimitError
@@ -24,6 +25,13 @@ EXIT_OK, EXIT_NO_PATH, EXIT_BAD_INPUT = 0, 1, 2
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes "-5,3,2" and "-1e3" for options (only "-5" and "-.5" look like numbers
+        # to it), so `--start -5,3,2` failed ("expected one argument"): a dash and a digit is
+        # a value here (no option of ours is spelt so)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
     def error(self, message):  # one line, exit 2 (argparse's own default prints usage)
         # a command's parser names its command ("uavplan plan: ..."); the top one's name is the prefix already
         raise SystemExit(_fail(message if self.prog == "uavplan" else f"{self.prog}: {message}"))

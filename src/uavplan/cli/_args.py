@@ -38,12 +38,21 @@ def options(pairs) -> dict:
     return out
 
 
-def check_out_path(path) -> Path:
+#: the file names of the outputs of one format: a page written into ``x.png`` or a world into
+#: ``x.txt`` was accepted without a word (the user's viewer then fails on it)
+JSON, HTML, PNG, CSV = (".json",), (".html", ".htm"), (".png",), (".csv",)
+
+
+def check_out_path(path, suffixes=(), what: str = "--out", kind: str = "") -> Path:
     """An output path whose folder exists and that is a regular file or a new path (so
-    failures happen before any work)."""
+    failures happen before any work); with ``suffixes``, its name must end in one of them
+    (any case): ``kind`` says what is written."""
     from .._io import output_target
 
     p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise InputError(f"{what} {p}: {kind or 'the output'} is written as {' or '.join(suffixes)}, "
+                         f"not {p.suffix or 'a name without a suffix'}")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"{p}: folder {parent} does not exist")

@@ -20,6 +20,10 @@ from .thinning import DEFAULT_TOLERANCE_M, thin_path
 FORMATS = ("plan", "wpl", "geojson", "csv", "kml", "setpoints")
 TIMED = ("plan", "wpl", "setpoints")  # the formats that need the trajectory
 ENDED = ("plan", "wpl")  # the formats that carry the mission's end (land, rtl, hover)
+#: the file names each format is written under (the command line refuses others), and the
+#: BlueSky scenario of a plans file
+SUFFIXES = {"plan": (".plan",), "wpl": (".waypoints", ".wpl", ".txt"), "geojson": (".geojson", ".json"),
+            "csv": (".csv",), "kml": (".kml",), "setpoints": (".csv", ".setpoints"), "bluesky": (".scn",)}
 
 
 def render(mission: Mission, fmt: str, trajectory=None, **options) -> str:

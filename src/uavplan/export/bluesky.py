@@ -151,7 +151,7 @@ class ConflictsError(Exception):
 def export_bluesky(plans_path, out, origin=None, world=None) -> dict:
     """Write the scenario of a plans file; returns {"drones", "origin", "default_origin"}.
     Plans that lose separation raise :class:`ConflictsError` and nothing is written."""
-    from ..fleet import check_conflicts, load_plans
+    from ..fleet import check_conflicts, check_obstacles, load_plans
     from pathlib import Path
 
     pf = load_plans(plans_path)
@@ -165,15 +165,20 @@ def export_bluesky(plans_path, out, origin=None, world=None) -> dict:
         raise ConflictsError(f"{plans_path}: the plans lose separation ({len(found)} conflict(s); first {c.a} - {c.b} "
                              f"at t {c.t_start:.2f}..{c.t_end:.2f} s, horizontal {c.min_horizontal_m:.1f} m, minima "
                              f"{pf.separation.horizontal_m:g} m / {pf.separation.vertical_m:g} m); nothing written")
+    w = None
+    if world is not None:
+        from ..world import load_world
+
+        w = load_world(world)
+    elif pf.world_ref is not None:
+        w = pf.world(Path(plans_path).parent)
+    if w is not None:  # and a plan through a building is no scenario to fly either
+        entered = check_obstacles(pf.plans, w)
+        if entered:
+            raise InputError(f"{plans_path}: plan {entered[0].describe()} of its world"
+                             + (f" ({len(entered)} plans do)" if len(entered) > 1 else "") + "; nothing written")
     used_default = False
     if origin is None:
-        w = None
-        if world is not None:
-            from ..world import load_world
-
-            w = load_world(world)
-        elif pf.world_ref is not None:
-            w = pf.world(Path(plans_path).parent)
         origin = w.origin if w is not None else None
         if origin is None:
             origin, used_default = DEFAULT_ORIGIN, True

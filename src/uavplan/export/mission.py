@@ -17,7 +17,9 @@ def load_result(path) -> dict:
     where = str(path)
     d = read_result_file(path)
     if not d.get("success"):
-        raise InputError(f"{where}: the result holds no path (planning failed: {d.get('message')!r})")
+        # (its message is the planner's; a hand-edited file may pair "reached goal" with it)
+        raise InputError(f"{where}: the result is a failed plan (success false, message {d.get('message')!r}): "
+                         "no path to export")
     for key in ("path", "smoothed_path"):
         v = d.get(key)
         if v is None:
@@ -113,11 +115,14 @@ def build_mission(result: dict, world=None, origin=None, tolerance_m: float = DE
             raise InputError(f"{where}: the world has no geo-reference ('origin'); pass --origin LAT,LON,ALT "
                              "(origin= from Python)")
     origin = check_origin(origin, "origin")
-    pts = thin_path(w, result.get("smoothed_path") or result["path"], tolerance_m)
-    legs = ((result.get("extra") or {}).get("mission") or {}).get("legs")
-    if legs:  # a mission with stops: each leg thinned alone, so every stop stays a waypoint
-        parts = [thin_path(w, leg.get("smoothed_path") or leg["path"], tolerance_m) for leg in legs]
-        pts = np.concatenate([parts[0]] + [p[1:] for p in parts[1:]])
+    try:  # the path's own errors (not collision-free in this world) name the result
+        pts = thin_path(w, result.get("smoothed_path") or result["path"], tolerance_m)
+        legs = ((result.get("extra") or {}).get("mission") or {}).get("legs")
+        if legs:  # a mission with stops: each leg thinned alone, so every stop stays a waypoint
+            parts = [thin_path(w, leg.get("smoothed_path") or leg["path"], tolerance_m) for leg in legs]
+            pts = np.concatenate([parts[0]] + [p[1:] for p in parts[1:]])
+    except InputError as e:
+        raise InputError(f"{where}: {e}") from None
     start = pts[0]
     ground = np.array([start[0], start[1], max(w.lo[2], 0.0)])
     probe = ground.copy()

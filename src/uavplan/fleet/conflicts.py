@@ -218,3 +218,31 @@ def warmup() -> None:
 class _Minima:
     horizontal_m: float
     vertical_m: float
+
+
+@dataclass(frozen=True)
+class ObstacleEntry:
+    """A plan whose linear motion between two samples is not free in the world."""
+
+    id: str
+    segment: int  # samples segment, segment + 1
+    a: tuple
+    b: tuple
+
+    def describe(self) -> str:
+        xyz = lambda q: "(" + ", ".join(f"{v:.6g}" for v in q) + ")"  # noqa: E731
+        return f"{self.id} enters an obstacle in segment {self.segment} ({xyz(self.a)} to {xyz(self.b)})"
+
+
+def check_obstacles(plans, world) -> list:
+    """The plans (objects with ``id``, ``p``) whose sample polyline is not free in ``world``
+    (its exact segment test, clearance and airspace included when the world carries them):
+    a plans file edited by hand, or planned in another world.  One entry per plan, its
+    first blocked segment."""
+    out = []
+    for pl in plans:
+        P = np.ascontiguousarray(np.asarray(pl.p, float).reshape(-1, 3))
+        k = world.first_collision(P)
+        if k >= 0:
+            out.append(ObstacleEntry(pl.id, int(k), tuple(P[k].tolist()), tuple(P[k + 1].tolist())))
+    return out

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import check_seed
+from ..checks import check_seed, is_finite_number
 from ..errors import InputError
 from ..flight.vehicle import load_vehicle
 from .conflicts import check_conflicts
@@ -323,8 +323,8 @@ def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", 
         raise InputError(f"deconflict: unknown setting(s) {', '.join(unknown)} (valid: {', '.join(DEFAULTS)})")
     cfg = {**DEFAULTS, **settings}
     b = cfg["buffer_m"]
-    if isinstance(b, bool) or not isinstance(b, (int, float)) or not np.isfinite(b) or b < 0:
-        raise InputError(f"buffer_m must be a non-negative number of metres, got {b!r}")
+    if not (is_finite_number(b) and 0 <= b <= 1e5):  # as the separation minima: 100 km is a unit slip
+        raise InputError(f"buffer_m must be a non-negative number of metres up to 1e5, got {b!r}")
     cfg["speed_factors"] = tuple(sorted({1.0, *map(float, cfg["speed_factors"])}))
     if any(s < 1.0 for s in cfg["speed_factors"]):
         raise InputError("speed factors must be >= 1 (a trajectory is already at the vehicle's limits)")

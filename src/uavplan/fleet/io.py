@@ -6,13 +6,13 @@ command line prints one line and exits 2.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .._io import read_json
+from ..checks import is_finite_number
 from ..checks import json_vec3 as _point  # the one check of a point in a file
 from ..errors import InputError
 from ..world import World, load_world
@@ -36,7 +36,7 @@ class Separation:
     def __post_init__(self):
         for name in ("horizontal_m", "vertical_m"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if not is_finite_number(v) or v <= 0:
                 raise InputError(f"separation {name} must be a positive number, got {v!r}")
             if v > 1e5:  # 100 km: every pair of a city's drones would conflict
                 raise InputError(f"separation {name} must be at most 1e5 m, got {v!r}")
@@ -91,7 +91,7 @@ def _read_json(path) -> dict:
 
 
 def _number(v, what: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_finite_number(v):
         raise InputError(f"{what} must be a finite number, got {v!r}")
     return float(v)
 
@@ -125,7 +125,7 @@ def resolve_world(w, where: str, base_dir: Path | None) -> tuple[World, str | No
 def missions_from(items, where: str) -> list:
     if not isinstance(items, list) or not items:
         raise InputError(f"{where}: 'missions' must be a non-empty list")
-    out, seen = [], set()
+    out, seen = [], {}  # id -> (given in the file, first index)
     known = {"id", "start", "goal", "via", "earliest_s", "latest_s", "vehicle"}
     for k, m in enumerate(items):
         w = f"{where}: missions[{k}]"
@@ -138,8 +138,11 @@ def missions_from(items, where: str) -> list:
         if not isinstance(mid, str) or not mid:
             raise InputError(f"{w}: 'id' must be a non-empty string")
         if mid in seen:
-            raise InputError(f"{w}: duplicate id {mid!r}")
-        seen.add(mid)
+            named, first = seen[mid]
+            raise InputError(f"{w}: " + (f"duplicate id {mid!r}" if "id" in m else
+                                         f"its id by default, {mid!r}, is taken") + f" (missions[{first}]"
+                             + ("" if named else ", by default") + ")")
+        seen[mid] = ("id" in m, k)
         for req in ("start", "goal"):
             if req not in m:
                 raise InputError(f"{w}: missing '{req}'")
@@ -196,7 +199,9 @@ class Plan:
 
     def to_dict(self) -> dict:
         d = {"id": self.id, "depart_s": round(float(self.depart_s), 6),
-             "samples": {"t": np.round(self.t, 6).tolist(), "p": np.round(self.p, 4).tolist()}}
+             # positions unrounded: a route wrapped tight round a corner stays free in the file
+             # too (check_obstacles reads it exactly; 0.1 mm of rounding could enter the corner)
+             "samples": {"t": np.round(self.t, 6).tolist(), "p": np.asarray(self.p, float).tolist()}}
         d.update(self.extra)
         return d
 

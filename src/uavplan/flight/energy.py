@@ -52,6 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..checks import is_finite_number
 from ..errors import InputError
 from .wind import CALM, Wind, parse_wind
 
@@ -88,7 +89,7 @@ class PowerModel:
             raise InputError(f"energy_params: unknown coefficient(s) {', '.join(bad)} of {self.name} "
                              f"(valid: {', '.join(self.coef)})")
         for k, v in overrides.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not is_finite_number(v):
                 raise InputError(f"energy_params: {k} must be a finite number, got {v!r}")
         return PowerModel(self.name, self.kind, {**self.coef, **overrides}, self.citation)
 

@@ -145,10 +145,26 @@ def flight_geometry(result, world=None, *, densify: bool = True):
     if len(P) == 0 or not np.all(np.isfinite(P)):
         raise InputError("the path must be a non-empty list of finite [x, y, z]")
     info = {}
-    if densify and w is not None:
-        P, dinfo = densify_path(_airspace_world(w, params), P)
-        info["densify"] = dinfo.to_dict()
+    if w is not None:
+        aw = _airspace_world(w, params)
+        # a planner's path is free in the world it was planned in; an edited or foreign one
+        # may not be, and flying it would give a trajectory through a building
+        k = aw.first_collision(P)
+        if k >= 0:
+            clr = float(params.get("clearance_m") or 0.0)
+            return None, None, {"message": (
+                f"segment {k} of the path ({_xyz(P[k])} to {_xyz(P[k + 1])}) enters an obstacle"
+                + (f" or its {clr:g} m clearance" if clr > 0 else "")
+                + (", a no-fly zone or the ceiling" if params.get("no_fly") or params.get("ceiling_m") is not None
+                   else "") + " of the world: not flown")}
+        if densify:
+            P, dinfo = densify_path(aw, P)
+            info["densify"] = dinfo.to_dict()
     return P, w, info
+
+
+def _xyz(p) -> str:
+    return "(" + ", ".join(f"{v:.6g}" for v in p) + ")"
 
 
 def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None, densify: bool = True,

@@ -45,6 +45,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..checks import is_finite_number
 from ..errors import InputError
 from . import _nodes, _profile, _sampling
 from .vehicle import Vehicle, load_vehicle
@@ -268,12 +269,9 @@ def _check_path(path) -> np.ndarray:
 
 
 def _check_dt(dt) -> float:
-    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)):
-        raise InputError(f"dt must be a number of seconds, got {dt!r}")
-    dt = float(dt)
-    if not (math.isfinite(dt) and 1e-3 <= dt <= 10.0):
-        raise InputError(f"dt must be between 0.001 and 10 s, got {dt}")
-    return dt
+    if not (is_finite_number(dt) and 1e-3 <= dt <= 10.0):
+        raise InputError(f"dt must be a number of seconds between 0.001 and 10, got {dt!r}")
+    return float(dt)
 
 
 def _user_caps(speed_cap: Callable, pts: np.ndarray, tang: np.ndarray) -> np.ndarray:

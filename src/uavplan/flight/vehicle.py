@@ -26,6 +26,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
+from ..checks import is_finite_number
 from ..errors import InputError
 
 VEHICLE_FORMAT = "uavplan.vehicle/1"
@@ -91,7 +92,7 @@ DEFAULT_VEHICLE = "matrice100"
 def _check(v: Vehicle, where: str) -> Vehicle:
     for name in _POSITIVE + _NON_NEGATIVE:
         x = getattr(v, name)
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        if not is_finite_number(x):
             raise InputError(f"{where}: {name} must be a finite number, got {x!r}")
         if name in _POSITIVE and x <= 0:
             raise InputError(f"{where}: {name} must be > 0, got {x!r}")

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import is_finite_number
 from ..errors import InputError
 
 WIND_FORMAT_HELP = "SPEED@FROM_DEG[,ALPHA] (m/s at 10 m, direction it blows from, clockwise from north)"
@@ -36,7 +37,7 @@ class Wind:
     def __post_init__(self):
         for name in ("speed_ms", "from_deg", "alpha", "z_ref_m", "z_min_m"):
             x = getattr(self, name)
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            if not is_finite_number(x):
                 raise InputError(f"wind: {name} must be a finite number, got {x!r}")
         if self.speed_ms < 0:
             raise InputError(f"wind: speed must be >= 0 m/s, got {self.speed_ms:g}")

@@ -5,11 +5,11 @@ its last time (SPEC section 10).  A cylinder's position is the centre of its bas
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import is_finite_number
 from ..errors import InputError
 from ..world.model import MAX_COORD
 from .kernels import f64, mover_positions, mover_velocities, step_mover_clearances
@@ -50,7 +50,7 @@ MAX_TIME_S = 1e10
 
 
 def _num(v, what: str, positive: bool = True) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_finite_number(v):
         raise InputError(f"{what} must be a finite number, got {v!r}")
     if positive and v <= 0:
         raise InputError(f"{what} must be > 0, got {v!r}")

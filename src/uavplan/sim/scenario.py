@@ -4,14 +4,13 @@ the file and the item."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .._io import read_json
-from ..checks import json_vec3
+from ..checks import is_finite_number, json_vec3
 from ..errors import InputError
 from ..flight.vehicle import Vehicle, load_vehicle
 from ..world import World, load_world
@@ -77,7 +76,7 @@ class Scenario:
 
 def _positive(d: dict, key: str, default: float, where: str, high: float | None = None) -> float:
     v = d.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+    if not is_finite_number(v) or v <= 0:
         raise InputError(f"{where}: {key!r} must be a positive number, got {v!r}")
     if high is not None and v > high:
         raise InputError(f"{where}: {key!r} must be <= {high}, got {v!r}")
@@ -147,7 +146,7 @@ def scenario_from_dict(d, where: str = "scenario", base_dir: Path | None = None)
         if not isinstance(p, dict) or "appear_s" not in p or "obstacle" not in p:
             raise InputError(f"{where}: popup {i}: needs 'appear_s' and 'obstacle'")
         a = p["appear_s"]
-        if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or a < 0:
+        if not is_finite_number(a) or a < 0:
             raise InputError(f"{where}: popup {i}: 'appear_s' must be a number >= 0, got {a!r}")
         try:
             ob = obstacle_from_dict(p["obstacle"])

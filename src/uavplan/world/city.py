@@ -19,11 +19,10 @@ is blocked in most seeds (the fraction is measured by ``benchmarks/city_stats.py
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from ..checks import check_seed, vec3
+from ..checks import check_seed, is_finite_number, vec3
 from ..errors import InputError
 from .model import Box, World
 
@@ -43,7 +42,7 @@ MAX_LOTS = 250_000
 
 
 def _number(v, name) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+    if not is_finite_number(v):
         raise InputError(f"{name} must be a finite number, got {v!r}")
     return float(v)
 

@@ -74,9 +74,9 @@ def run(args) -> int:
     from ...experiments import run_sweep, tables
     from ...experiments.ompl_log import write_ompl_log
     from ...experiments.rows import jsonl_path
-    from .._args import check_distinct_files, check_out_path
+    from .._args import CSV, check_distinct_files, check_out_path
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, CSV, kind="the results table")
     if args.ompl_log:
         check_out_path(args.ompl_log)
     check_distinct_files([("--out", args.out), ("--out's JSONL", jsonl_path(out)), ("--ompl-log", args.ompl_log)],

@@ -9,12 +9,16 @@ def register(sub):
     p.add_argument("--horizontal", type=float, metavar="M", help="horizontal minimum (default: the file's)")
     p.add_argument("--vertical", type=float, metavar="M", help="vertical minimum (default: the file's)")
     p.add_argument("--limit", type=int, default=50, help="print at most this many conflicts (50)")
+    p.add_argument("--world", help="world file to check the plans' buildings in (default: the one the file names)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ...errors import InputError
-    from ...fleet import Separation, check_conflicts, load_plans
+    from pathlib import Path
+
+    from ...fleet import Separation, check_conflicts, check_obstacles, load_plans
+    from ...world import load_world
 
     if args.limit < 0:
         raise InputError(f"--limit must be a non-negative number of conflicts to print, got {args.limit}")
@@ -29,4 +33,13 @@ def run(args) -> int:
     for c in found[:max(0, args.limit)]:
         print(f"  {c.a} - {c.b}: t {c.t_start:.2f}..{c.t_end:.2f} s, near ({c.where[0]:.1f}, {c.where[1]:.1f}, "
               f"{c.where[2]:.1f}), horizontal {c.min_horizontal_m:.1f} m")
-    return 1 if found else 0
+    world = load_world(args.world) if args.world else (
+        pf.world(Path(args.plans).parent) if pf.world_ref is not None else None)
+    if world is None:
+        print("check-conflicts: the file names no world and no --world is given: buildings not checked")
+        return 1 if found else 0
+    entered = check_obstacles(pf.plans, world)
+    print(f"check-conflicts: {len(entered)} plan(s) enter an obstacle of the world")
+    for e in entered[:max(0, args.limit)]:
+        print(f"  {e.describe()}")
+    return 1 if found or entered else 0

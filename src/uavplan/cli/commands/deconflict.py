@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_out_path
+from .._args import JSON, check_out_path
 
 
 def register(sub):
@@ -26,10 +26,10 @@ def run(args) -> int:
     from ...errors import InputError
     from ...fleet import deconflict, load_fleet
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, JSON, kind="a plans file")
     fleet = load_fleet(args.fleet)
     layers = None
-    if args.layers:
+    if args.layers is not None:  # "" too: an empty list is no default
         try:
             layers = [float(v) for v in args.layers.split(",")]
         except ValueError:
@@ -39,9 +39,14 @@ def run(args) -> int:
         from ...experiments.dask_backend import dask_map
 
         mapper = dask_map(args.scheduler)
-    r = deconflict(fleet.world, fleet.missions, fleet.separation, planner=args.planner, seed=args.seed,
-                   vehicle=args.vehicle, layers=layers, mapper=mapper, repair=not args.no_repair,
-                   buffer_m=args.buffer)
+    try:
+        r = deconflict(fleet.world, fleet.missions, fleet.separation, planner=args.planner, seed=args.seed,
+                       vehicle=args.vehicle, layers=layers, mapper=mapper, repair=not args.no_repair,
+                       buffer_m=args.buffer)
+    except InputError as e:  # a mission's values (a start in a building...): the file holds it
+        if str(e).startswith("mission "):
+            raise InputError(f"{args.fleet}: {e}") from None
+        raise
     m = r.metrics
     print(f"deconflict: {r.message}")
     print(f"  conflicts before {m['conflicts_before']}, after {m['conflicts']} (independent exact checker)")

@@ -35,10 +35,10 @@ def register(sub):
 
 def run(args) -> int:
     from ...errors import InputError
-    from ...export import export_result
+    from ...export import SUFFIXES, export_result
     from ...world.frame import parse_origin
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, SUFFIXES[args.format], kind=f"{args.format} output")
     check_distinct_files([("--out", args.out)],
                          [("RESULT", args.result), ("--world", args.world)] + named_worlds([args.result], args.world))
     origin = parse_origin(args.origin) if args.origin else None
@@ -70,6 +70,9 @@ def run(args) -> int:
           f"home lat {m.home[0]:.7f}, lon {m.home[1]:.7f}, alt {m.home[2]:.2f} m")
     if m.leg_speeds is not None and m.leg_speeds.size and args.format != "setpoints":
         print(f"  leg speeds {m.leg_speeds.min():.1f}-{m.leg_speeds.max():.1f} m/s, end: {m.end}")
+        if args.format == "plan" and args.cruise_speed is not None:  # a user may expect it to set the legs
+            print(f"  note: --cruise-speed {args.cruise_speed:g} m/s is the plan's cruiseSpeed (QGC's default); "
+                  "each leg's DO_CHANGE_SPEED keeps the trajectory's speed above")
     elif m.leg_speeds is not None and args.format != "setpoints":  # start and goal at one point
         print(f"  no legs (one waypoint), end: {m.end}")
     print(f"altitudes: {m.ground_note}")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_out_path
+from .._args import JSON, check_out_path
 
 
 def register(sub):
@@ -23,7 +23,7 @@ def run(args) -> int:
     from ...fleet import Separation, generate_fleet
     from ...world import load_world
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, JSON, kind="a fleet file")
     world = load_world(args.world)
     f = generate_fleet(world, args.missions, args.window, args.seed, separation=Separation(args.horizontal, args.vertical),
                        pad_m=args.pad, world_ref=str(args.world))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_out_path
+from .._args import CSV, JSON, PNG, check_out_path
 
 
 def register(sub):
@@ -25,14 +25,11 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ...errors import InputError
     from ...flight.fly import read_result, result_world, fly
     from ...flight.vehicle import load_vehicle
 
-    out = check_out_path(args.out)
-    if not str(out).lower().endswith((".csv", ".json")):
-        raise InputError(f"--out {out}: a trajectory is written as .csv or .json")
-    png = check_out_path(args.png) if args.png else None
+    out = check_out_path(args.out, CSV + JSON, kind="a trajectory")
+    png = check_out_path(args.png, PNG, "--png", "the figure") if args.png else None
     vehicle = load_vehicle(args.vehicle)
     d = read_result(args.result)
     world = result_world(d, args.world)

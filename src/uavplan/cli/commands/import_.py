@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_distinct_files, check_out_path
+from .._args import JSON, check_distinct_files, check_out_path
 
 
 def register(sub):
@@ -44,7 +44,7 @@ def run(args) -> int:
     from ...errors import InputError
     from ...world.importers import import_world
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, JSON, kind="a world file")
     check_distinct_files([("--out", args.out)], [("FILE", args.file)])
     if args.format == "geozones":
         return run_geozones(args, out)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_distinct_files, check_out_path
+from .._args import JSON, check_distinct_files, check_out_path
 
 
 def register(sub):
@@ -22,7 +22,7 @@ def run(args) -> int:
     from ...world import paper_city
     from ...world.families import family_world
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, JSON, kind="a world file")
     check_distinct_files([("--out", args.out)])
     seed = check_seed(args.seed, "--seed")
     # the paper's city is written exactly as before the families existed

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from .._args import check_distinct_files, check_out_path
+from .._args import CSV, check_distinct_files, check_out_path
 
 TOLERANCE = 1e-4
 COLUMNS = ["index", "start", "goal", "optimal_cost", "cost", "expanded", "time_s"]
@@ -42,7 +42,7 @@ def run(args) -> int:
     from ...planners.astar import search_cells
     from ...world.movingai import read_3dmap, read_3dscen
 
-    out = check_out_path(args.out) if args.out else None
+    out = check_out_path(args.out, CSV, kind="the results table") if args.out else None
     check_distinct_files([("--out", args.out)], [("MAP", args.map), ("SCEN", args.scen)])
     if args.limit is not None and args.limit < 0:
         raise InputError(f"--limit must be >= 0, got {args.limit}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .._args import check_distinct_files, check_out_path, load_world_arg, options, point3
+from .._args import HTML, JSON, PNG, check_distinct_files, check_out_path, load_world_arg, options, point3
 
 
 def register(sub):
@@ -87,7 +87,9 @@ def run(args) -> int:
     from ... import api, progress
     from ...checks import check_seed
 
-    outs = [check_out_path(p) for p in (args.out, args.png, args.html) if p]
+    outs = [check_out_path(p, sfx, what, kind) for p, sfx, what, kind in (
+        (args.out, JSON, "--out", "a result"), (args.png, PNG + (".svg",), "--png", "the figure"),
+        (args.html, HTML, "--html", "a page")) if p]
     check_distinct_files([("--out", args.out), ("--png", args.png), ("--html", args.html)],
                          [("--world", args.world), ("--no-fly", args.no_fly), ("--geozones", args.geozones),
                           ("--dem", args.dem), ("--vehicle", args.vehicle)])

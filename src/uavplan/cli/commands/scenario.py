@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_out_path, load_world_arg, point3
+from .._args import JSON, check_out_path, load_world_arg, point3
 
 
 def register(sub):
@@ -27,7 +27,7 @@ def run(args) -> int:
     from ...errors import InputError
     from ...sim.generator import generate_scenario
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, JSON, kind="a scenario")
     seed = check_seed(args.seed, "--seed")
     world, _ = load_world_arg(args.world, seed)
     for name, v, hi in (("--sensor-range", args.sensor_range, 1e4), ("--rate", args.rate, 1000.0)):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._args import check_out_path, options
+from .._args import JSON, check_out_path, options
 
 
 def register(sub):
@@ -31,7 +31,7 @@ def run(args) -> int:
         return 0
     if args.scenario is None:
         raise InputError("give a scenario file (or --list)")
-    out = check_out_path(args.out) if args.out else None
+    out = check_out_path(args.out, JSON, kind="a flight log") if args.out else None
     seed = check_seed(args.seed, "--seed")
     controllers.resolve(args.controller, options(args.option))  # fail before loading anything
     sc = load_scenario(args.scenario)
@@ -43,7 +43,8 @@ def run(args) -> int:
         lat = "" if m["replan_ms_p95"] is None else \
             f", {m['replans']} replans (p95 {m['replan_ms_p95']:.1f} ms wall, {m['replan_cpu_ms_p95']:.1f} ms CPU)"
         ratio = "n/a (no trajectory of the static plan)" if m["time_ratio"] is None else f"{m['time_ratio']:.3f}"
-        print(f"{args.controller}: {r.message}; {m['collisions']} collision(s), min clearance "
+        coll = "" if "collision" in r.message else f"{m['collisions']} collision(s), "  # said once
+        print(f"{args.controller}: {r.message}; {coll}min clearance "
               f"{m['min_clearance_m']:.2f} m, time ratio {ratio}{lat}"
               + (f"; wrote {out}" if out else ""))
     else:

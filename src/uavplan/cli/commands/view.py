@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .._args import check_distinct_files, check_out_path, named_worlds
+from .._args import HTML, check_distinct_files, check_out_path, named_worlds
 
 
 def register(sub):
@@ -27,7 +27,7 @@ def run(args) -> int:
     from ...viz.sim_view import is_sim_log, view_log
     from ...viz.viewer import view_files
 
-    out = check_out_path(args.out)
+    out = check_out_path(args.out, HTML, kind="a page")
     check_distinct_files([("--out", args.out)],
                          [("RESULT", r) for r in args.results] + [("--world", args.world)]
                          + named_worlds(args.results, args.world))

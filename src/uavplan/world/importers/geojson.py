@@ -49,19 +49,28 @@ def parse_length(v) -> float | None:
     return x if math.isfinite(x) else None
 
 
+#: the tallest top a height tag may give (the tallest building is 828 m): above it the tag is
+#: a slip (1e308, a levels count in millimetres) and is not used
+MAX_BUILDING_M = 10_000.0
+#: the tags a building's top is read from, in order
+HEIGHT_TAGS = ("height", "building:height", "building:levels")
+
+
 def height_of(props: dict, storey_m: float, default_m: float) -> tuple[float, float, str]:
-    """(zmin, zmax, source) of one feature, following the documented order."""
+    """(zmin, zmax, source) of one feature, following the documented order.  Source
+    "unusable": a height tag is there but says no usable height (unreadable, not positive,
+    or above ``MAX_BUILDING_M``); the default is given, as for "default" (no tag)."""
     h = parse_length(props.get("height"))
     if h is None:
         h = parse_length(props.get("building:height"))
-    if h is not None and h > 0:
+    lv = parse_length(props.get("building:levels"))
+    if h is not None and 0 < h <= MAX_BUILDING_M:
         top, src = h, "height"
+    elif lv is not None and 0 < lv * storey_m <= MAX_BUILDING_M:
+        top, src = lv * storey_m, "building:levels"
     else:
-        lv = parse_length(props.get("building:levels"))
-        if lv is not None and lv > 0:
-            top, src = lv * storey_m, "building:levels"
-        else:
-            top, src = default_m, "default"
+        tagged = any(props.get(k) is not None for k in HEIGHT_TAGS)
+        top, src = default_m, "unusable" if tagged else "default"
     base = parse_length(props.get("min_height"))
     if base is None:
         ml = parse_length(props.get("building:min_level"))
@@ -131,7 +140,7 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
     if not (storey_m > 0 and default_height_m > 0):
         raise InputError("storey height and default height must be positive")
     report = B.ImportReport(fmt, where)
-    found = []
+    found, unusable = [], []  # unusable: (feature index, its height tag) given the default
     for i, f in enumerate(feats):
         if isinstance(f, tuple):
             props, geom = f
@@ -168,6 +177,8 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
         if zmax <= zmin:
             report.skipped["base at or above top"] += 1
             continue
+        if src == "unusable":
+            unusable.append((i, next(f"{k} {props[k]!r:.20}" for k in HEIGHT_TAGS if props.get(k) is not None)))
         found.append((geom, zmin, zmax, src, fixed))
     if not found:
         raise InputError(f"{where}: no building footprints found (read {report.read}, "
@@ -184,7 +195,7 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
         raise InputError(f"height policy must be one of {', '.join(HEIGHT_POLICIES)}, got {height_policy!r}")
     if height_policy == "conservative":
         # an unmapped building may be a tower: give it the tallest measured height nearby
-        measured = np.array([f[3] != "default" for f in found])
+        measured = np.array([f[3] not in ("default", "unusable") for f in found])
         tops = np.array([f[2] for f in found], float)
         centres = mapper(np.array([f[0].representative_point().coords[0][:2] for f in found]))
         fallback = max_height_m if max_height_m is not None else max(
@@ -204,12 +215,19 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
         report.repaired += int(fixed or fixed2)
         report.heights[src] += 1
         prisms.extend(made)
-    n_guess = sum(v for k, v in report.heights.items() if k == "default" or k.startswith("conservative"))
+    n_guess = sum(v for k, v in report.heights.items() if k in ("default", "unusable") or k.startswith("conservative"))
     if n_guess:
         what = ("given the default height" if height_policy == "default"
                 else "given a conservative height (tallest measured nearby, or the stated maximum)")
-        report.notes.append(f"{n_guess} of {report.kept} buildings had no height or levels and were {what}"
-                            + (f" of {default_height_m:g} m" if height_policy == "default" else ""))
+        what += f" of {default_height_m:g} m" if height_policy == "default" else ""
+        n_none = max(0, n_guess - len(unusable))
+        if n_none:
+            report.notes.append(f"{n_none} of {report.kept} buildings had no height or levels and were {what}")
+        if unusable:  # a tag that is there but unusable is not "no height" (-10, "tall", 0, 1e308)
+            shown = "; ".join(f"feature {i}: {t}" for i, t in unusable[:3]) + ("; ..." if len(unusable) > 3 else "")
+            report.notes.append(f"{len(unusable)} of {report.kept} buildings had a height or levels that cannot be "
+                                f"used ({shown}: not a positive number of metres up to {MAX_BUILDING_M:,.0f}) "
+                                f"and were {what}")
         if n_guess > 0.5 * report.kept:
             report.notes.append(f"WARNING: most heights ({100 * n_guess / report.kept:.0f} %) are guesses"
                                 + ("; an unmapped tower would be flown into: consider --height-policy conservative"
