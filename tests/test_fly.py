@@ -324,3 +324,22 @@ def test_a_path_through_a_building_is_not_flown(planned, tmp_path):
         dataclasses.replace(r, smoothed_path=np.array([a, c])).trajectory(world=w)
     # without a world there is nothing to check against: flown as given (documented)
     assert uavplan.fly(np.array([a, c])).success
+
+
+def test_a_path_ending_on_a_roof_is_flown_and_exported():
+    # the check above took the leg off the roof (it touches the face) for a collision:
+    # fly and export refused every plan to a goal on a roof, which plan() accepts
+    w = World((0, 0, 0), (300, 200, 60), [Box((140, 80, 0), (160, 120, 15))])
+    r = uavplan.plan(w, (10, 100, 25), (150, 100, 15), method="drrt_plus", seed=0)
+    assert r.success and tuple(r.smoothed_path[-1]) == (150.0, 100.0, 15.0)
+    assert first_bad_segment(w, r.smoothed_path) == -1  # the exact oracle: touching the roof only
+    f = uavplan.fly(r, world=w)
+    assert f.success, f.message
+    assert first_bad_segment(w, f.trajectory.p) == -1 and np.allclose(f.trajectory.p[-1], (150, 100, 15))
+    from uavplan.export import build_mission
+
+    m = build_mission(r.to_dict(w), w, origin={"lat": 60.17, "lon": 24.94, "alt_m": 5.0})
+    assert np.allclose(m.local[-1], (150, 100, 15)) and first_bad_segment(w, m.local) == -1
+    # a leg that is not the planner's (slanted, into the roof's middle) is still refused
+    bad = np.array([[10.0, 100, 25], [150, 100, 14.5], [150, 100, 15]])
+    assert not uavplan.fly(bad, world=w).success

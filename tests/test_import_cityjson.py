@@ -86,6 +86,17 @@ def test_no_crs_means_no_origin(tmp_path):
     (lambda d: d.update(vertices="x"), "'vertices' must be"),
     (lambda d: d["CityObjects"]["a"]["geometry"][0]["boundaries"][0][0].__setitem__(0, [99999, 1, 2]),
      "vertex index 99999 out of range"),
+    # the index out of range is named (it named the largest), a fraction is no index (1.5 was
+    # vertex 1), a file without vertices is said to be so (an internal KeyError)
+    (lambda d: d["CityObjects"]["a"]["geometry"][0]["boundaries"][0][0].__setitem__(0, [-1, 1, 2]),
+     "vertex index -1 out of range"),
+    (lambda d: d["CityObjects"]["a"]["geometry"][0]["boundaries"][0][0].__setitem__(0, [1.5, 1, 2]),
+     "lists of vertex indices"),
+    (lambda d: d.pop("vertices"), "no 'vertices'"),
+    # a zero scale flattened every building ("no Building ... found"); a height beyond the
+    # model's range named no file (the test names the file in the line)
+    (lambda d: d["transform"].update(scale=[0, 0, 0]), "non-zero 'scale'"),
+    (lambda d: d["vertices"][5].__setitem__(2, 10**32), "prism zmin/zmax value"),
     (lambda d: d["CityObjects"]["a"]["geometry"][0].update(type="Blob"), "unsupported geometry type 'Blob'"),
     (lambda d: d.update(CityObjects={}), "no Building or BuildingPart"),
     (lambda d: d.update(transform={"scale": [1, 1]}), "'transform' needs"),

@@ -312,3 +312,81 @@ def test_dem_sentinel_values_and_points_below_the_ground(tmp_path):
         assert depth == pytest.approx(ground - z0, abs=0.2)  # bilinear on 5 m pixels against the analytic hill
     with pytest.raises(uavplan.InputError, match="goal .* below the ground"):
         uavplan.plan(_world(), (10, 100, 20), (150, 100, ground - 0.5), method="drrt_plus", dem=dem)
+    # an AMSL geo point under the ground: it said "outside the world bounds", with a hint to
+    # read it as metres
+    lon, lat = TO_LL.transform(150.0, 100.0)
+    with pytest.raises(uavplan.InputError, match=r"start \[.*\] is [0-9.]+ m below the ground of the DEM"):
+        uavplan.plan(_world(), uavplan.GeoPoint(lat, lon, 5.0, "AMSL"), (290, 100, 20), dem=dem)
+    # over the AGL ceiling: it said "inside an obstacle" (the sky boxes)
+    with pytest.raises(uavplan.InputError, match=r"is [0-9.]+ m above the ground of the DEM hill.tif, over the "
+                                                 r"ceiling of 60 m above it"):
+        uavplan.plan(_world(), (10, 100, _ground([(10.0, 100.0)], 30.0)[0] + 70), (290, 100, 20), dem=dem,
+                     ceiling_m=60)
+    # just above the ground on the slope but inside its terrain cell's block: the cause is said
+    from uavplan.terrain import load_terrain
+
+    g = float(load_terrain(dem, ORIGIN).ground_z([[122.0, 65.0]])[0])
+    with pytest.raises(uavplan.InputError, match=r"inside an obstacle \(the ground as modelled: the 10 m terrain "
+                                                 r"cell under it is a block up to its highest ground"):
+        uavplan.plan(_world(), (122, 65, g + 0.05), (290, 100, 20), dem=dem)
+
+
+@pytest.mark.parametrize("lay", [(0, 30, "AGL", None), (20, 60, "AGL", None), (0, 60, "AMSL", "AGL")])
+def test_geozone_agl_limits_stand_on_the_dem_ground(tmp_path, lay):
+    # AGL limits were measured from the origin's flat ground: over a 40 m hill a 0-30 m AGL
+    # prohibited strip ended 10 m above the origin while the ground rose to 50 m, and the
+    # planned path flew through it (found by the fuzzing helper, exit 0)
+    from geozone_util import layer, polygon_zone, write_zones
+
+    lower, upper, ref, upper_ref = lay
+    dem = write_dem(tmp_path / "hill.tif", 40.0)
+    w = World((0, 0, 0), (300, 200, 120), [], origin=ORIGIN)
+    strip = [(130, -10), (170, -10), (170, 210), (130, 210)]  # across the whole world, over the hill
+    zf = write_zones(tmp_path / "z.json", [polygon_zone("HILL", ORIGIN, strip, layer(lower, upper, ref,
+                                                                                     upper_ref=upper_ref))])
+    r = uavplan.plan(w, (10, 100, 10), (290, 100, 30), method="drrt_plus", seed=0, dem=dem, geozones=zf,
+                     at="2025-06-01T12:00:00Z")
+    assert r.success, r.message
+    for path in (r.path, r.smoothed_path):
+        D = _dense(path, 0.1)
+        g = _ground(D, 40.0)  # the analytic hill (the DEM samples it on 5 m pixels)
+        agl_or_amsl = lambda ref_: D[:, 2] - g if ref_ == "AGL" else D[:, 2] + ORIGIN["alt_m"]  # noqa: E731
+        in_strip = (D[:, 0] > 130) & (D[:, 0] < 170)
+        inside = in_strip & (agl_or_amsl(ref) > lower + 0.3) & (agl_or_amsl(upper_ref or ref) < upper - 0.3)
+        assert not inside.any(), D[inside][:3]
+        assert np.all(D[:, 2] >= g - 0.1)  # and above the ground
+    note = r.params["geozones"]["ground"]
+    assert "DEM" in note and "hill.tif" in note
+
+
+def test_odd_api_inputs_on_a_dem_are_input_errors(tmp_path):
+    # each was a bare TypeError / ValueError / AttributeError, or accepted
+    from uavplan.terrain import load_terrain
+
+    dem = write_dem(tmp_path / "hill.tif", 40.0)
+    w = _world()
+    for bad in (3, ["hill.tif"], b"hill.tif"):
+        with pytest.raises(uavplan.InputError, match="dem must be the path of a GeoTIFF"):
+            uavplan.plan(w, (10, 100, 60), (290, 100, 60), dem=bad)
+    for bad in (5, None):
+        with pytest.raises(uavplan.InputError, match="a DEM is the path of a GeoTIFF"):
+            load_terrain(bad, ORIGIN)
+    for bounds in ((1, 2, 3), ((0, 0), (float("nan"), 1))):
+        with pytest.raises(uavplan.InputError, match="bounds must be"):
+            load_terrain(dem, ORIGIN, bounds)
+    with pytest.raises(uavplan.InputError, match="lat, lon and alt_m must be numbers"):
+        load_terrain(dem, {**ORIGIN, "alt_m": "y"})
+    t = load_terrain(dem, f"{ORIGIN['lat']},{ORIGIN['lon']},{ORIGIN['alt_m']}")  # an origin as text
+    assert t.ground_z([[150.0, 100.0, 7.0]])[0] == pytest.approx(t.ground_z([[150.0, 100.0]])[0])
+    with pytest.raises(uavplan.InputError, match="terrain_cell_m"):
+        uavplan.plan(w, (10, 100, 60), (290, 100, 60), dem=dem, terrain_cell_m=True)
+    r = uavplan.plan(w, (10, 100, 60), (290, 100, 60), dem=dem, terrain_cell_m=np.float32(20))
+    assert r.success and r.params["terrain_cell_m"] == 20.0
+    # a via point under the hill is named as start and goal are (it was "inside an obstacle")
+    with pytest.raises(uavplan.InputError, match=r"via 1 \[150.0, 100.0, 20.0\] is [0-9.]+ m below the ground"):
+        uavplan.plan(w, (10, 100, 60), (290, 100, 60), dem=dem, via=[(150, 100, 20)])
+    # via as an array (its truth was ambiguous), return_home as text (taken for True)
+    r = uavplan.plan(w, (10, 100, 60), (290, 100, 60), dem=dem, via=np.array([[150.0, 30.0, 70.0]]))
+    assert r.success and r.extra["mission"]["stop_names"][1] == "via 1"
+    with pytest.raises(uavplan.InputError, match="return_home must be True or False"):
+        uavplan.plan(w, (10, 100, 60), (290, 100, 60), return_home="no")

@@ -6,6 +6,7 @@ Like ``scipy.optimize.minimize``, one call for every method and one result type
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -89,40 +90,31 @@ def _failed(method, message, params, seed, start, goal, jit_s) -> PlanResult:
 def _plan_on_terrain(world, start, goal, method, seed, options) -> PlanResult:
     """``dem=`` (see :mod:`uavplan.terrain`): plan in the world on the real ground, with the
     ceiling measured from that ground."""
-    from .terrain import DEFAULT_CELL_M, load_terrain, terrain_world
+    from .terrain import DEFAULT_CELL_M, check_on_terrain, ground_cell_note, load_terrain, terrain_world
 
-    dem = str(Path(options.pop("dem")).resolve())  # the exporter reopens it
+    dem = options.pop("dem")
+    if not isinstance(dem, (str, os.PathLike)):
+        raise InputError(f"dem must be the path of a GeoTIFF, got {dem!r:.60}")
+    dem = str(Path(dem).resolve())  # the exporter reopens it
     cell = options.pop("terrain_cell_m", DEFAULT_CELL_M)
     ceiling = options.pop("ceiling_m", None)
     terrain = load_terrain(dem, world.origin, (world.lo[:2], world.hi[:2]))
-    _above_ground(world, terrain, world.start if start is None else start, "start")
-    _above_ground(world, terrain, world.goal if goal is None else goal, "goal")
+    points = [("start", world.start if start is None else start), ("goal", world.goal if goal is None else goal)]
+    via = options.get("via")
+    if via is not None and not isinstance(via, (str, bytes, dict)) and hasattr(via, "__len__"):
+        points += [(f"via {i + 1}", p) for i, p in enumerate(via)]  # named as the mission names its stops
+    for what, p in points:  # under the ground or over the AGL ceiling, said so
+        check_on_terrain(world, terrain, p, what, ceiling)
     tw = terrain_world(world, terrain, ceiling, cell)
-    r = plan(tw, start, goal, method=method, seed=seed, **options)
+    try:
+        r = plan(tw, start, goal, method=method, seed=seed, **options)
+    except InputError as e:  # a point in the ground as modelled (cells at their highest ground)
+        note = ground_cell_note(world, terrain, points, str(e), cell, options.get("clearance_m") or 0.0)
+        raise InputError(f"{e}{note}") from None
     r.params.update(dem=str(dem), dem_fingerprint=terrain.fingerprint, terrain_cell_m=float(cell), ceiling_m=ceiling,
                     ceiling_reference="AGL (DEM)")
     r.planned_world = world
     return r
-
-
-def _above_ground(world, terrain, p, what: str) -> None:
-    """A start or goal under the DEM's ground is refused by name (the world on the ground
-    would call it "outside the bounds" or "inside an obstacle").  Points off the world's
-    footprint or not three finite numbers are left to plan()'s own checks."""
-    from .geopoint import GeoPoint
-
-    if isinstance(p, GeoPoint):
-        return  # placed by its own altitude reference (AGL points sit on the ground)
-    try:
-        q = vec3(p, what)
-    except InputError:
-        return
-    if not (np.all(q[:2] >= world.lo[:2]) and np.all(q[:2] <= world.hi[:2])):
-        return
-    ground = float(terrain.ground_z(q[None, :2])[0])
-    if q[2] < ground:
-        raise InputError(f"{what} {q.tolist()} is {ground - q[2]:.3g} m below the ground of the DEM "
-                         f"{Path(terrain.path).name} (ground at z = {ground:.3g} m there)")
 
 
 def _plan_mission(world, start, goal, via, order, return_home, method, seed, options) -> PlanResult:
@@ -430,8 +422,11 @@ def plan(world, start=None, goal=None, method: str = "drrt_plus", seed: int = 0,
         raise InputError(f"order must be 'given' or 'best', got {order!r}")
     if options.get("geozones") is None and (options.get("at") is not None or options.get("avoid_conditional")):
         raise InputError("at= and avoid_conditional= apply with geozones= only")
-    if via is not None and len(via) or return_home:
-        return _plan_mission(world, start, goal, list(via or []), order, return_home, method, seed, options)
+    if not isinstance(return_home, (bool, np.bool_)):  # "no" is a true string
+        raise InputError(f"return_home must be True or False, got {return_home!r:.60}")
+    if via is not None and len(via) or return_home:  # (an array's truth is ambiguous: never "via or []")
+        return _plan_mission(world, start, goal, [] if via is None else list(via), order, return_home, method, seed,
+                             options)
     planned_world = world
     no_fly = options.pop("no_fly", None)
     vehicle, wind = options.pop("vehicle", None), options.pop("wind", None)

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 from dataclasses import dataclass, field
 from datetime import datetime, time, timezone
 
@@ -504,6 +505,7 @@ def zone_obstacles(zones, world, at=None, avoid_conditional: bool = False, pad_m
     top = float(world.hi[2])
     prisms, records = [], []
     uses_amsl = False
+    terrain = getattr(world, "terrain", None)  # the world on a DEM (uavplan.terrain.terrain_world)
     for z in zones:
         if not z.active(at):
             report.rows.append((z.identifier, z.type, "not active at this time"))
@@ -519,14 +521,21 @@ def zone_obstacles(zones, world, at=None, avoid_conditional: bool = False, pad_m
             z0 = _local_z(vol.lower_m, vol.lower_ref, ground, z.identifier)
             z1 = _local_z(vol.upper_m, vol.upper_ref, ground, z.identifier)
             uses_amsl |= "AMSL" in (vol.lower_ref, vol.upper_ref)
-            z0 = max(z0, float(world.lo[2]) - pad_m)
-            z1 = min(z1, top + pad_m)
-            if not z1 > z0:
-                continue  # wholly above or below the world
             local = volume_local_polygon(vol, frame).intersection(clip)
             parts = polygonal_parts(local)
             if not parts:
                 continue
+            if terrain is not None and "AGL" in (vol.lower_ref, vol.upper_ref):
+                # AGL over the real ground: the union over the footprint (within the world,
+                # where the DEM is read), from its lowest ground to its highest
+                g = _ground_range(terrain, local, world)
+                if g is not None:
+                    z0 += g[0] if vol.lower_ref == "AGL" else 0.0
+                    z1 += g[1] if vol.upper_ref == "AGL" else 0.0
+            z0 = max(z0, float(world.lo[2]) - pad_m)
+            z1 = min(z1, top + pad_m)
+            if not z1 > z0:
+                continue  # wholly above or below the world
             ps = [pr for part in parts for pr in prisms_from_polygon(part, z0, z1)]
             rec = {"identifier": z.identifier, "type": z.type, "zmin": z0, "zmax": z1,
                    "prisms": [len(prisms), len(prisms) + len(ps)]}
@@ -541,10 +550,25 @@ def zone_obstacles(zones, world, at=None, avoid_conditional: bool = False, pad_m
             records.append(rec)
         report.rows.append((z.identifier, z.type, f"active, avoided ({made} prism(s))" if made
                             else "active, outside the world (nothing to avoid)"))
-    if uses_amsl:
+    if terrain is not None:
+        report.ground_note = (f"AGL limits above the DEM's ground ({Path(terrain.path).name}; each zone from the "
+                              "lowest to the highest ground under it); AMSL limits with local z = AMSL - "
+                              f"{float(world.origin.get('alt_m', 0.0)):.2f} m")
+    elif uses_amsl:
         report.ground_note = (f"AMSL limits converted with the ground at {ground:.2f} m AMSL "
                               "(flat ground at the world's origin altitude)")
     return prisms, records, report
+
+
+def _ground_range(terrain, local, world):
+    """(lowest, highest) local ground z under the part of the footprint ``local`` inside the
+    world's xy bounds, or None when no part is inside."""
+    x0, y0, x1, y1 = local.bounds
+    x0, y0 = max(x0, float(world.lo[0])), max(y0, float(world.lo[1]))
+    x1, y1 = min(x1, float(world.hi[0])), min(y1, float(world.hi[1]))
+    if not (x1 >= x0 and y1 >= y0):
+        return None
+    return terrain.box_range(x0, y0, x1, y1)
 
 
 def geozones_for_plan(path_or_zones, world, at=None, avoid_conditional=False, pad_m=50.0, start=None, goal=None,

@@ -37,11 +37,13 @@ rebuild them.
 from __future__ import annotations
 
 import math
+import os
 from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
 
+from .checks import is_finite_number
 from .errors import InputError
 
 DEFAULT_CELL_M = 10.0
@@ -76,11 +78,23 @@ _WORLD_CACHE: OrderedDict = OrderedDict()
 def load_terrain(path, origin: dict, bounds=None) -> "Terrain":
     """The :class:`Terrain` of ``path`` for a world with ``origin`` (and xy ``bounds``
     ((x0, y0), (x1, y1)) to read only the pixels under them), cached per file fingerprint."""
+    from .world.frame import check_origin
+
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"a DEM is the path of a GeoTIFF, got {path!r:.60}")
     if not Path(path).is_file():
         raise InputError(f"{path}: no such file")
     if not origin:
         raise InputError("a DEM needs a geo-referenced world (with an 'origin')")
-    b = None if bounds is None else tuple(float(v) for v in np.asarray(bounds, float).ravel()[:4])
+    origin = check_origin(origin, "origin")  # "LAT,LON,ALT" text too; unknown keys dropped
+    b = None
+    if bounds is not None:
+        try:
+            b = tuple(float(v) for v in np.asarray(bounds, float).reshape(4))
+        except (TypeError, ValueError):
+            b = ()
+        if len(b) != 4 or not all(map(math.isfinite, b)):
+            raise InputError(f"bounds must be ((x0, y0), (x1, y1)) of finite numbers, got {bounds!r:.80}")
     key = (dem_fingerprint(path), tuple(sorted((k, float(v)) for k, v in origin.items())), b)
     t = _TERRAIN_CACHE.get(key)
     if t is None or t.path != str(path):
@@ -164,7 +178,8 @@ class Terrain:
         return Window(c0, r0, c1 - c0, r1 - r0)
 
     def _colrow(self, xy):
-        xy = np.asarray(xy, float).reshape(-1, 2)
+        xy = np.asarray(xy, float)
+        xy = xy[:, :2] if xy.ndim == 2 and xy.shape[1] == 3 else xy.reshape(-1, 2)  # (K, 3) points too
         lon, lat = self.frame.xy_to_lonlat(xy[:, 0], xy[:, 1])
         X, Y = self._to_raster.transform(lon, lat)
         X, Y = np.asarray(X, float), np.asarray(Y, float)
@@ -251,6 +266,68 @@ class Terrain:
         return float(lo), float(hi)
 
 
+def _local_xyz(world, terrain, p, what):
+    """(3,) local point of ``p`` (X,Y,Z or a GeoPoint, AGL above the DEM's ground) when it
+    lies over the world's footprint, else None (plan()'s own checks then say what is wrong)."""
+    from .checks import vec3
+    from .geopoint import GeoPoint
+
+    if isinstance(p, GeoPoint):
+        xy = p.to_local(world)[:2]
+        if not (np.all(xy >= world.lo[:2]) and np.all(xy <= world.hi[:2])):
+            return None
+        g = float(terrain.ground_z(xy[None])[0])
+        return np.array([xy[0], xy[1], g + float(p.alt) if p.ref == "AGL" else float(p.alt) - terrain.alt0])
+    try:
+        q = vec3(p, what)
+    except InputError:
+        return None
+    return q if np.all(q[:2] >= world.lo[:2]) and np.all(q[:2] <= world.hi[:2]) else None
+
+
+def check_on_terrain(world, terrain, p, what: str, ceiling_m=None) -> None:
+    """A start, goal or stop under the DEM's ground, or over the ceiling above it, is
+    refused by name: the world on the ground would call it "outside the bounds" or "inside
+    an obstacle" (the ground cells and the sky boxes are obstacles there)."""
+    q = _local_xyz(world, terrain, p, what)
+    if q is None:
+        return
+    ground = float(terrain.ground_z(q[None, :2])[0])
+    name = Path(terrain.path).name
+    if q[2] < ground:
+        raise InputError(f"{what} {np.round(q, 6).tolist()} is {ground - q[2]:.3g} m below the ground of the DEM "
+                         f"{name} (ground at z = {ground:.3g} m there)")
+    if ceiling_m is not None and q[2] > ground + float(ceiling_m):
+        raise InputError(f"{what} {np.round(q, 6).tolist()} is {q[2] - ground:.3g} m above the ground of the DEM "
+                         f"{name}, over the ceiling of {float(ceiling_m):g} m above it")
+
+
+def ground_cell_note(world, terrain, points, message: str, cell_m: float, clearance_m: float = 0.0) -> str:
+    """What to add to plan()'s "inside an obstacle" / "within the clearance" error for a
+    named point that lies under the top of its terrain cell (each cell is a block up to the
+    highest ground in it, :func:`terrain_world`): the cause, and the way out.  "" otherwise."""
+    if "inside an obstacle" not in message and "within the clearance" not in message:
+        return ""
+    for what, p in points:
+        if not message.startswith(f"{what} "):
+            continue
+        q = _local_xyz(world, terrain, p, what)
+        if q is None or any(np.all(ob.bbox[0][:2] <= q[:2]) and np.all(q[:2] <= ob.bbox[1][:2])
+                            for ob in world.obstacles):
+            return ""  # over a building (raised onto the ground): that may be what it is in
+        lo, hi = world.lo, world.hi
+        n = [max(1, int(math.ceil((hi[k] - lo[k]) / cell_m))) for k in (0, 1)]  # as _build_terrain_world
+        w = [(hi[k] - lo[k]) / n[k] for k in (0, 1)]
+        i = [min(n[k] - 1, int((q[k] - lo[k]) // w[k])) for k in (0, 1)]
+        x0, y0 = lo[0] + i[0] * w[0], lo[1] + i[1] * w[1]
+        top = terrain.box_range(x0, y0, x0 + w[0], y0 + w[1])[1]
+        if q[2] > top + MERGE_TOL_M + float(clearance_m or 0.0):
+            return ""
+        return (f" (the ground as modelled: the {cell_m:g} m terrain cell under it is a block up to its highest "
+                f"ground, z = {top:.3g} m; raise the point or give a finer terrain_cell_m)")
+    return ""
+
+
 def _slide(a: np.ndarray, k: int, axis: int, op) -> np.ndarray:
     """out[i] = op over a[i : i + k] along ``axis`` (k shifted, contiguous passes; NaN
     propagates), for the first len - k + 1 positions."""
@@ -304,7 +381,7 @@ def terrain_world(world, terrain: Terrain, ceiling_m=None, cell_m: float = DEFAU
     Cached per (DEM fingerprint, world fingerprint, ceiling, cell)."""
     from .world.fingerprint import world_fingerprint
 
-    if not (isinstance(cell_m, (int, float)) and math.isfinite(cell_m) and cell_m > 0):
+    if not (is_finite_number(cell_m) and cell_m > 0):  # numpy numbers too; True is no cell size
         raise InputError(f"terrain_cell_m must be a positive number of metres, got {cell_m!r}")
     wfp = world_fingerprint(world)
     key = None

@@ -11,8 +11,10 @@ vertex such that
   no-fly zones).
 
 Kept waypoints are a subset of the input vertices, first and last always kept.  The
-smoothed path itself is collision-free leg by leg, so the greedy step can always fall back
-to the next vertex: thinning never fails and never cuts through a building.
+smoothed path itself is checked first, leg by leg (a leg off a roof, where a start, goal or
+stop lies on a face, exactly: ``uavplan.world.endpoints.first_blocked_segment``), so the
+greedy step can always fall back to the next vertex: thinning never cuts through a building,
+and it refuses a path that is not free.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..world.endpoints import first_blocked_segment
 
 DEFAULT_TOLERANCE_M = 1.0
 
@@ -50,17 +53,16 @@ def thin_path(world, path, tolerance_m: float = DEFAULT_TOLERANCE_M) -> np.ndarr
     keep = np.ones(len(P), bool)
     keep[1:] = np.any(P[1:] != P[:-1], axis=1)
     P = P[keep]
+    bad = first_blocked_segment(world, P)  # every leg; a leg off a roof (start, goal, stop) exactly
+    if bad >= 0:
+        raise InputError(f"the path to export is not collision-free in its world (leg {bad})")
     if len(P) <= 2:
-        if len(P) == 2 and not world.segment_free(P[0], P[1]):
-            raise InputError("the path to export is not collision-free in its world")
         return P.copy()
     out = [0]
     i = 0
     n = len(P)
     while i < n - 1:
-        if not world.segment_free(P[i], P[i + 1]):
-            raise InputError(f"the path to export is not collision-free in its world (leg {i})")
-        best = i + 1
+        best = i + 1  # free, checked above
         for j in range(i + 2, n):
             if _max_dev(P, i, j) > tolerance_m or not world.segment_free(P[i], P[j]):
                 break

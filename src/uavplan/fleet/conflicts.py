@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..world.endpoints import first_blocked_segment
+
 
 @dataclass
 class Conflict:
@@ -236,13 +238,14 @@ class ObstacleEntry:
 
 def check_obstacles(plans, world) -> list:
     """The plans (objects with ``id``, ``p``) whose sample polyline is not free in ``world``
-    (its exact segment test, clearance and airspace included when the world carries them):
+    (its segment test, clearance and airspace included when the world carries them; a leg
+    off a roof checked exactly, :func:`uavplan.world.endpoints.first_blocked_segment`):
     a plans file edited by hand, or planned in another world.  One entry per plan, its
     first blocked segment."""
     out = []
     for pl in plans:
         P = np.ascontiguousarray(np.asarray(pl.p, float).reshape(-1, 3))
-        k = world.first_collision(P)
+        k = first_blocked_segment(world, P)  # a pad on a roof: its escape leg touches the roof
         if k >= 0:
             out.append(ObstacleEntry(pl.id, int(k), tuple(P[k].tolist()), tuple(P[k + 1].tolist())))
     return out

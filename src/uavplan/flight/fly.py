@@ -18,6 +18,7 @@ import numpy as np
 
 from .._io import read_result_file
 from ..errors import InputError
+from ..world.endpoints import first_blocked_segment
 from .geometry import densify as densify_path
 from .trajectory import Trajectory, TrajectoryLimitError, time_parametrize
 from .vehicle import load_vehicle
@@ -149,7 +150,7 @@ def flight_geometry(result, world=None, *, densify: bool = True):
         aw = _airspace_world(w, params)
         # a planner's path is free in the world it was planned in; an edited or foreign one
         # may not be, and flying it would give a trajectory through a building
-        k = aw.first_collision(P)
+        k = first_blocked_segment(aw, P)
         if k >= 0:
             clr = float(params.get("clearance_m") or 0.0)
             return None, None, {"message": (

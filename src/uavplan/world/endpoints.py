@@ -160,3 +160,31 @@ def escape_leg(world, p):
             if world.point_free(q) and leg_clear(world, p, q):
                 return q
     return None
+
+
+def _exact_leg(world, a, b) -> bool:
+    """An escape leg (see :func:`escape_leg`) either way round: axis-parallel, one end
+    kernel-free and the leg exactly clear from the other.  Only without clearance: with one,
+    endpoints on faces are refused, so no path holds such a leg."""
+    if world.clearance > 0 or np.count_nonzero(a != b) != 1:
+        return False
+    return bool((world.point_free(b) and leg_clear(world, a, b)) or (world.point_free(a) and leg_clear(world, b, a)))
+
+
+def first_blocked_segment(world, path) -> int:
+    """Index of the first segment of ``path`` that is not free, or -1.  The kernels' test,
+    except that a segment they refuse is taken as free when it is an escape leg (a start,
+    goal or mission stop on a roof or at a wall: the leg the front door added, which touches
+    the face at one end only).  For checking a delivered path again (``fly``, exports, fleet
+    plans): the kernels alone call every path ending on a roof blocked."""
+    P = np.ascontiguousarray(np.asarray(path, float).reshape(-1, 3))
+    first = 0
+    while first < len(P) - 1:
+        k = world.first_collision(P[first:])
+        if k < 0:
+            return -1
+        k += first
+        if not _exact_leg(world, P[k], P[k + 1]):
+            return k
+        first = k + 1
+    return -1

@@ -28,7 +28,12 @@ def import_world(fmt: str, path, **options):
     if fmt not in FORMATS:
         raise InputError(f"unknown import format {fmt!r} (known: {', '.join(FORMATS)})")
     mod = importlib.import_module(f"{__name__}.{fmt}")
-    return mod.read(path, **options)
+    try:
+        return mod.read(path, **options)
+    except InputError as e:  # the model's own checks (a coordinate beyond 1e9 m): the file is the cause
+        if str(e).startswith(str(path)):
+            raise
+        raise InputError(f"{path}: {e}") from None
 
 
 __all__ = ["import_world", "ImportReport", "FORMATS"]

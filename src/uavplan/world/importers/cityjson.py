@@ -66,6 +66,8 @@ def _crs_of(d, crs_option):
 
 
 def _vertices(d, where: str) -> np.ndarray:
+    if "vertices" not in d:
+        raise InputError(f"{where}: no 'vertices' (a CityJSON file lists every vertex there)")
     try:
         V = np.asarray(d["vertices"], float)
     except (TypeError, ValueError):
@@ -79,6 +81,10 @@ def _vertices(d, where: str) -> np.ndarray:
             trans = np.asarray(tr["translate"], float).reshape(3)
         except (TypeError, ValueError, KeyError):
             raise InputError(f"{where}: 'transform' needs 'scale' and 'translate' (3 numbers each)") from None
+        if not (np.all(np.isfinite(scale)) and np.all(scale != 0) and np.all(np.isfinite(trans))
+                and np.all(np.abs(trans) <= 1e9)):  # a zero scale made every building flat: "none found"
+            raise InputError(f"{where}: 'transform' must have finite, non-zero 'scale' and a finite 'translate' "
+                             f"(within +-1e9), got scale {scale.tolist()}, translate {trans.tolist()}")
         V = V * scale + trans
     if not np.all(np.isfinite(V)):
         raise InputError(f"{where}: non-finite vertex coordinates")
@@ -124,13 +130,17 @@ def read(path, crs: str | None = None, pad: float = B.DEFAULT_PAD_M, headroom: f
         for s in _surfaces(g, ow):
             if not isinstance(s, list) or not s:
                 raise InputError(f"{ow}: a surface must be a list of rings")
-            try:
+            try:  # integers only: int64 would cut 1.5 to vertex 1
+                if any(isinstance(v, bool) or not isinstance(v, (int, np.integer))
+                       for r in s for v in (r if isinstance(r, list) else [r])):
+                    raise TypeError
                 rings = [np.asarray(r, dtype=np.int64).reshape(-1) for r in s]
-            except (TypeError, ValueError):
-                raise InputError(f"{ow}: rings must be lists of vertex indices") from None
+            except (TypeError, ValueError, OverflowError):
+                raise InputError(f"{ow}: rings must be lists of vertex indices (integers)") from None
             for r in rings:
-                if r.size and (r.min() < 0 or r.max() >= len(V)):
-                    raise InputError(f"{ow}: vertex index {int(r.max())} out of range (file has {len(V)})")
+                bad = r[(r < 0) | (r >= len(V))]
+                if bad.size:
+                    raise InputError(f"{ow}: vertex index {int(bad[0])} out of range (file has {len(V)})")
                 idx.append(r)
             if len(rings[0]) < 3:
                 continue
