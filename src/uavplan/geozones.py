@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 from dataclasses import dataclass, field
 from datetime import datetime, time, timezone
+from pathlib import Path
 
 import numpy as np
 

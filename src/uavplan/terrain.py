@@ -315,12 +315,9 @@ def ground_cell_note(world, terrain, points, message: str, cell_m: float, cleara
         if q is None or any(np.all(ob.bbox[0][:2] <= q[:2]) and np.all(q[:2] <= ob.bbox[1][:2])
                             for ob in world.obstacles):
             return ""  # over a building (raised onto the ground): that may be what it is in
-        lo, hi = world.lo, world.hi
-        n = [max(1, int(math.ceil((hi[k] - lo[k]) / cell_m))) for k in (0, 1)]  # as _build_terrain_world
-        w = [(hi[k] - lo[k]) / n[k] for k in (0, 1)]
-        i = [min(n[k] - 1, int((q[k] - lo[k]) // w[k])) for k in (0, 1)]
-        x0, y0 = lo[0] + i[0] * w[0], lo[1] + i[1] * w[1]
-        top = terrain.box_range(x0, y0, x0 + w[0], y0 + w[1])[1]
+        edges = cell_edges(world, cell_m)
+        i, j = (int(np.clip(np.searchsorted(e, q[k], side="right") - 1, 0, len(e) - 2)) for k, e in enumerate(edges))
+        top = terrain.box_range(edges[0][i], edges[1][j], edges[0][i + 1], edges[1][j + 1])[1]
         if q[2] > top + MERGE_TOL_M + float(clearance_m or 0.0):
             return ""
         return (f" (the ground as modelled: the {cell_m:g} m terrain cell under it is a block up to its highest "
@@ -396,14 +393,19 @@ def terrain_world(world, terrain: Terrain, ceiling_m=None, cell_m: float = DEFAU
     return w
 
 
+def cell_edges(world, cell_m: float):
+    """(xs, ys): the edges of the ground cells over the world's footprint, at most ``cell_m``
+    apart (the footprint in equal cells)."""
+    lo, hi = world.lo, world.hi
+    return tuple(np.linspace(lo[k], hi[k], max(1, int(math.ceil((hi[k] - lo[k]) / cell_m))) + 1) for k in (0, 1))
+
+
 def _build_terrain_world(world, terrain, ceiling_m, cell_m):
     from .world.model import Box, Prism
 
     lo, hi = world.lo.copy(), world.hi.copy()
-    nx = max(1, int(math.ceil((hi[0] - lo[0]) / cell_m)))
-    ny = max(1, int(math.ceil((hi[1] - lo[1]) / cell_m)))
-    xs = np.linspace(lo[0], hi[0], nx + 1)
-    ys = np.linspace(lo[1], hi[1], ny + 1)
+    xs, ys = cell_edges(world, cell_m)
+    nx, ny = len(xs) - 1, len(ys) - 1
     ranges = terrain.grid_ranges(xs, ys)  # (nx, ny, 2)
     gmin, gmax = float(ranges[..., 0].min()), float(ranges[..., 1].max())
     bottom = gmin - 1.0
