@@ -3,13 +3,16 @@
 Paths: every world family of ``uavplan.world.families`` (the generated ones, the real
 cities of ../shared/data at 10, 30 and 60 m, Moving AI) x ``--seeds`` family seeds, and the
 30 paper cities x ``--seeds`` planner seeds (families: drrt_plus; paper cities: drrt).  For each, the geometry
-``uavplan.fly`` flies (the smoothed path made flyable by ``densify``) is time-parametrised
+``uavplan.fly`` flies (the smoothed path made flyable by ``densify``, flown along its rounded
+curve with every sample chord checked free, as ``fly`` does) is time-parametrised
 
 * by ``uavplan.flight.time_parametrize`` with the default vehicle (10 m/s, climb 2.5, descent
   1.5 m/s, 2.5 m/s^2, 5 m/s^3), and again without a jerk limit (the like-for-like comparison
   with toppra, which has none);
+* the same at dt = 0.02 s, and with the samples on the polyline (``round_m=0``) at both
+  rates: the flight time should not depend on the rate;
 * by toppra (TOPP-RA, PyPI; the ``compare`` extra) at 1001 grid points on a cubic spline
-  through the same vertices (arc-length parameter), with the horizontal speed norm written as
+  through the rounded curve's samples (arc-length parameter), with the horizontal speed norm written as
   per-axis bounds along the path's tangent (exact), vz within [-1.5, 2.5], and the
   acceleration norm as a 64-direction polytope (|d . a| <= 2.5 for 64 unit vectors d).  A
   toppra call is given at most ``--toppra-timeout`` seconds.
@@ -46,12 +49,14 @@ import uavplan  # noqa: E402
 from _stats import fmt  # noqa: E402
 from oracle import first_bad_segment  # noqa: E402
 from uavplan.flight import Vehicle, load_vehicle, time_parametrize  # noqa: E402
-from uavplan.flight.fly import flight_geometry  # noqa: E402
+from uavplan.flight.fly import ROUND_M, flight_geometry  # noqa: E402
+from uavplan.world.endpoints import segments_clear  # noqa: E402
 from uavplan.flight.landing import landing_descent  # noqa: E402
 from uavplan.flight.trajectory import warmup  # noqa: E402
 from uavplan.world.families import family_names, family_world  # noqa: E402
 
 DT = 0.1
+FINE_DT = 0.02
 TOL = 0.01
 
 
@@ -171,24 +176,34 @@ def main(argv=None):
     signal.signal(signal.SIGALRM, _alarm)
     rows = []
     for kind, seed, w, r in cases:
-        P, _, info = flight_geometry(r, w)  # the geometry fly() flies (densified where free)
-        tr, t_ours, c_ours = timed(lambda: time_parametrize(P, veh, dt=DT))
+        P, aw, info = flight_geometry(r, w)  # the geometry fly() flies (densified where free)
+        free = (lambda a_, b_, aw=aw: segments_clear(aw, a_, b_))
+        # as fly() flies it: the rounded curve, checked free sample chord by sample chord
+        tr, t_ours, c_ours = timed(lambda: time_parametrize(P, veh, dt=DT, round_m=ROUND_M, free=free))
+        tr_poly, t_poly, c_poly = timed(lambda: time_parametrize(P, veh, dt=DT))  # samples on the polyline
         tr_raw, t_raw, c_raw = timed(lambda: time_parametrize(r.smoothed_path, veh, dt=DT))
-        tr_nj = time_parametrize(P, nojerk, dt=DT)
+        tr_nj = time_parametrize(P, nojerk, dt=DT, round_m=ROUND_M, free=free)
+        # the same at dt = FINE_DT (50 Hz): the flight time should not depend on the rate
+        tr_f = time_parametrize(P, veh, dt=FINE_DT, round_m=ROUND_M, free=free)
+        tr_pf = time_parametrize(P, veh, dt=FINE_DT)
         ld = landing_descent(w, P[-1])
         row = {"kind": kind, "family": "paper cities" if kind.startswith("paper city") else kind, "seed": seed,
                "len": float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))), "n": len(P),
                "ours_ms": 1e3 * t_ours, "ours_cpu_ms": 1e3 * c_ours, "raw_ms": 1e3 * t_raw,
                "raw_cpu_ms": 1e3 * c_raw, "rounds": tr.info["rounds"], "time_scale": tr.info["time_scale"],
-               "T": tr.duration, "T_raw": tr_raw.duration,
+               "T": tr.duration, "T_raw": tr_raw.duration, "T_poly": tr_poly.duration,
+               "poly_cpu_ms": 1e3 * c_poly, "T_fine": tr_f.duration, "T_poly_fine": tr_pf.duration,
+               "r_fine": fd_ratios(tr_f.p, FINE_DT, veh), "r_poly": fd_ratios(tr_poly.p, DT, veh),
+               "round_reduced": tr.info.get("round_reduced", 0), "round_blocked": tr.info.get("round_blocked", 0),
                "T_nj": tr_nj.duration, "r": fd_ratios(tr.p, DT, veh), "r_raw": fd_ratios(tr_raw.p, DT, veh),
                "r_nj": fd_ratios(tr_nj.p, DT, veh, jerk=False),
-               "coll": first_bad_segment(w, tr.p) != -1 or first_bad_segment(w, tr_raw.p) != -1,
+               "coll": (first_bad_segment(w, tr.p) != -1 or first_bad_segment(w, tr_raw.p) != -1
+                        or first_bad_segment(w, tr_f.p) != -1),
                "land_free": bool(ld.success), "land_oracle_blocked": descent_blocked_oracle(w, P[-1])}
         try:
             signal.setitimer(signal.ITIMER_REAL, a.toppra_timeout)
             try:
-                jnt, t_tp, c_tp = timed(lambda: toppra_run(P, veh))
+                jnt, t_tp, c_tp = timed(lambda: toppra_run(tr.path, veh))  # the curve we fly
             finally:
                 signal.setitimer(signal.ITIMER_REAL, 0)
             row["toppra_ms"], row["toppra_cpu_ms"] = 1e3 * t_tp, 1e3 * c_tp
@@ -248,16 +263,24 @@ def report(rows, a, skipped):
     cmd = (f"python benchmarks/bench_trajectory.py --seeds {a.seeds} --cities {a.cities} --families {a.families}")
     lines = ["# Trajectory benchmark (time_parametrize vs toppra)", "",
              f"`{cmd}`: {len(rows)} paths ({len(fams)} kinds: every world family x seeds 0-{a.seeds - 1} and the "
-             f"paper cities x planner seeds 0-{a.seeds - 1}; families planned with drrt_plus, paper cities with drrt), the geometry `uavplan.fly` flies (smoothed path "
-             "densified where the world confirms it free). Default vehicle (matrice100: 10 m/s, climb 2.5, "
+             f"paper cities x planner seeds 0-{a.seeds - 1}; families planned with drrt_plus, paper cities with drrt), flown as `uavplan.fly` flies them (smoothed path "
+             f"densified where the world confirms it free, then its rounded curve, window {ROUND_M:g} m, every sample chord "
+             "checked free). Default vehicle (matrice100: 10 m/s, climb 2.5, "
              "descent 1.5 m/s, 2.5 m/s^2, 5 m/s^3), dt = 0.1 s. toppra at 1001 grid points in the same run, on "
-             "the same paths. Timings on a shared 2-core machine (load average at the end of the run, 1 / 5 / 15 "
+             "the same curve (the rounded curve's 0.2 m samples). Timings on a shared 2-core machine (load average at the end of the run, 1 / 5 / 15 "
              f"min: {' / '.join(f'{x:.1f}' for x in os.getloadavg())}): the thread CPU times are the steadier "
              "figures; compare ratios.", "",
              "| figure | value |", "|---|---|",
              f"| paths | {len(rows)} (toppra succeeded on {len(ok)}) |",
              f"| ours: paths with a finite-difference excess > 1 % (speed/climb/descent/accel/jerk) | "
              f"{sum(_excess(r['r']) for r in rows)} |",
+             f"| ours at dt = {FINE_DT:g} s: paths with an excess > 1 % at that dt | {sum(_excess(r['r_fine']) for r in rows)} |",
+             f"| ours, samples on the polyline (round_m = 0): paths with an excess > 1 % | "
+             f"{sum(_excess(r['r_poly']) for r in rows)} |",
+             f"| ours: pieces of the rounded curve flown with a smaller window (a sample chord was blocked) | "
+             f"{fmt([r['round_reduced'] for r in rows], 1, 0)}, on {sum(r['round_reduced'] > 0 for r in rows)} paths |",
+             f"| ours: sample chords still blocked after that (flown as the polyline there) | "
+             f"{sum(r['round_blocked'] for r in rows)} |",
              f"| ours without a jerk limit: paths with an excess > 1 % (speed/climb/descent/accel) | "
              f"{sum(_excess(r['r_nj']) for r in rows)} |",
              f"| ours on the smoothed polyline as planned (no densify): paths with an excess > 1 % | "
@@ -290,11 +313,17 @@ def report(rows, a, skipped):
              f"| flight time on the smoothed polyline as planned / on the flown geometry | "
              f"{fmt([r['T_raw'] / r['T'] for r in rows], 1, 2)} |",
              f"| flight time ours, s | {fmt([r['T'] for r in rows], 1, 1)} |",
+             f"| flight time, samples on the polyline (round_m = 0) / ours | {fmt([r['T_poly'] / r['T'] for r in rows], 1, 3)} |",
+             f"| flight time at dt = {FINE_DT:g} s / at dt = {DT:g} s, ours (rounded curve) | "
+             f"{fmt([r['T_fine'] / r['T'] for r in rows], 1, 3)} |",
+             f"| flight time at dt = {FINE_DT:g} s / at dt = {DT:g} s, samples on the polyline | "
+             f"{fmt([r['T_poly_fine'] / r['T_poly'] for r in rows], 1, 3)} |",
              f"| path length, m | {fmt([r['len'] for r in rows], 1, 0)} |", "",
              "Per kind (medians [IQR]; ratios against toppra on the same paths):", "",
              "| kind | paths | ours ms CPU | toppra ms CPU | CPU ratio | flight ours/toppra scaled | "
-             "no-jerk/toppra scaled | excess ours | collisions | landing blocked |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             f"no-jerk/toppra scaled | excess ours | collisions | landing blocked | polyline / ours | "
+             f"dt {FINE_DT:g} / {DT:g} ours | dt {FINE_DT:g} / {DT:g} polyline |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def med(vals, d=2):
         v = [x for x in vals if x is not None]
@@ -309,7 +338,9 @@ def report(rows, a, skipped):
                      f"{med([r['toppra_cpu_ms'] for r in so], 0)} | {med([r['ours_cpu_ms'] / r['toppra_cpu_ms'] for r in so], 3)} | "
                      f"{med([r['T'] / r['T_toppra_scaled'] for r in so], 3)} | "
                      f"{med([r['T_nj'] / r['T_toppra_scaled'] for r in so], 3)} | {sum(_excess(r['r']) for r in sub)} | "
-                     f"{sum(r['coll'] for r in sub)} | {sum(not r['land_free'] for r in sub)} |")
+                     f"{sum(r['coll'] for r in sub)} | {sum(not r['land_free'] for r in sub)} | "
+                     f"{med([r['T_poly'] / r['T'] for r in sub], 3)} | {med([r['T_fine'] / r['T'] for r in sub], 3)} | "
+                     f"{med([r['T_poly_fine'] / r['T_poly'] for r in sub], 3)} |")
     errs = [r["toppra_error"] for r in rows if r.get("toppra_error")]
     if errs:
         lines.append("")

@@ -34,12 +34,15 @@ def test_fly_densifies_within_the_free_space_and_respects_the_limits(planned):
     f = uavplan.fly(r, world=w)
     assert f.success and f.trajectory is not None
     tr = f.trajectory
-    # the flown geometry passes through every vertex of the smoothed path, stays free
-    # (exact oracle, the chords between samples included) and within 0.25 m of the path
+    # the flown geometry stays free (exact oracle, the chords between samples included) and
+    # near the path: densify keeps within 0.25 m, the rounded curve within w sin(15 deg) / 3
+    # of the densified polyline (w = ROUND_M; its pieces end at turns over 30 deg)
+    from uavplan.flight.fly import ROUND_M
+
     assert first_bad_segment(w, tr.path) == -1
     assert first_bad_segment(w, tr.p) == -1
-    assert dist_to_polyline(r.smoothed_path, tr.path).max() < 1e-9
-    assert dist_to_polyline(tr.p, r.smoothed_path).max() < 0.25
+    assert dist_to_polyline(tr.p, r.smoothed_path).max() < 0.25 + ROUND_M * np.sin(np.radians(15)) / 3 + 1e-9
+    assert f.extra["rounding"]["round_blocked"] == 0
     assert_limits(tr, M100)
     assert set(f.metrics) >= {"flight_time_s", "max_speed_ms", "max_accel_ms2", "climb_m", "descent_m"}
     # flown as a polyline, every vertex is a kink: much slower, same limits

@@ -3,7 +3,8 @@
 ``fly`` takes a planned result (a :class:`uavplan.PlanResult`, its ``uavplan.result/1`` dict or
 file) or a bare (M, 3) path, makes its smoothed path flyable (:func:`.geometry.densify`, checked
 free in the result's world with the airspace it was planned with) and time-parametrises it
-(:func:`.trajectory.time_parametrize`).  Trajectory metrics: ``flight_time_s``,
+along its rounded curve (:func:`.trajectory.time_parametrize` with ``round_m``; each sample
+chord checked free in the same world).  Trajectory metrics: ``flight_time_s``,
 ``max_speed_ms``, ``max_accel_ms2``, ``climb_m``, ``descent_m`` (SPEC section 7); other layers
 add theirs with :func:`register_metrics` (energy: issue 14).
 """
@@ -18,10 +19,14 @@ import numpy as np
 
 from .._io import read_result_file
 from ..errors import InputError
-from ..world.endpoints import first_blocked_segment
+from ..world.endpoints import first_blocked_segment, segments_clear
 from .geometry import densify as densify_path
 from .trajectory import Trajectory, TrajectoryLimitError, time_parametrize
 from .vehicle import load_vehicle
+
+#: the rounding window of the flown curve (``time_parametrize(round_m=)``) where a world checks
+#: it: corners passed at speed with their curvature changing over a few metres
+ROUND_M = 2.0
 
 TRAJECTORY_METRICS = ("flight_time_s", "max_speed_ms", "max_accel_ms2", "climb_m", "descent_m")
 
@@ -117,7 +122,8 @@ def _terrain_world(world, params: dict):
 
 
 def flight_geometry(result, world=None, *, densify: bool = True):
-    """(path to fly (M, 3), world or None, info dict) for a result or a bare path."""
+    """(path to fly (M, 3), the world it is checked in (with the result's airspace) or None,
+    info dict) for a result or a bare path."""
     d = read_result(result)
     params = {}
     if d is not None:
@@ -161,7 +167,8 @@ def flight_geometry(result, world=None, *, densify: bool = True):
         if densify:
             P, dinfo = densify_path(aw, P)
             info["densify"] = dinfo.to_dict()
-    return P, w, info
+        return P, aw, info
+    return P, None, info
 
 
 def _xyz(p) -> str:
@@ -174,7 +181,9 @@ def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None,
 
     ``world``: the world to check the flyable geometry in (default: the one the result names
     or embeds; a bare path or a PlanResult needs it given, else its smoothed path is flown
-    as it is).  ``wind`` (with ``at(points)``) limits the ground speed so that the airspeed
+    as it is).  With a world the path is densified and flown along its rounded curve
+    (``ROUND_M``), every sample chord checked free in the world (``extra["rounding"]``;
+    ``docs/trajectory.md``); ``densify=False`` flies the polyline as it is.  ``wind`` (with ``at(points)``) limits the ground speed so that the airspeed
     stays within ``vehicle.max_airspeed_ms``; ``speed_cap`` adds any other ground-speed limit.
     Bad input raises :class:`uavplan.InputError`; a result without a path gives
     ``success=False``.
@@ -186,14 +195,28 @@ def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None,
         wind = parse_wind(wind)
     elif wind is not None and not callable(getattr(wind, "at", None)):
         raise InputError(f"wind must be a Wind or 'SPEED@FROM_DEG[,ALPHA]', got {wind!r:.60}")
-    P, _w, info = flight_geometry(result_or_path, world, densify=densify)
+    P, aw, info = flight_geometry(result_or_path, world, densify=densify)
     if P is None:
         return FlightResult(False, info["message"], None, {}, {})
     caps = [c for c in (speed_cap, airspeed_cap(wind, veh) if wind is not None else None) if c is not None]
     cap = caps[0] if len(caps) == 1 else (
         (lambda p, u: np.minimum(caps[0](p, u), caps[1](p, u))) if caps else None)
     try:
-        traj = time_parametrize(P, veh, dt=dt, speed_cap=cap)
+        if aw is None or not densify:  # nothing to check a rounded curve in, or asked for the polyline
+            traj = time_parametrize(P, veh, dt=dt, speed_cap=cap)
+        else:
+            traj = time_parametrize(P, veh, dt=dt, speed_cap=cap, round_m=ROUND_M,
+                                    free=lambda a, b: segments_clear(aw, a, b))
+            info["rounding"] = {k: traj.info[k] for k in ("round_m", "round_reduced", "round_blocked")
+                                if k in traj.info}
+            if traj.info.get("round_blocked"):
+                # even on the polyline, a chord between two samples cuts a corner into an
+                # obstacle: a controller tracking the samples would fly it
+                k = int(np.nonzero(~segments_clear(aw, traj.p[:-1], traj.p[1:]))[0][0])
+                return FlightResult(False, (
+                    f"the trajectory's samples {k} and {k + 1} (t = {traj.t[k]:.2f} s, {_xyz(traj.p[k])} to "
+                    f"{_xyz(traj.p[k + 1])}) are {dt:g} s apart and the chord between them enters an obstacle of "
+                    f"the world: not flown; fly with a smaller dt"), None, {}, info)
     except TrajectoryLimitError as e:
         return FlightResult(False, str(e), None, {}, info)
     traj.wind = wind

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..checks import is_finite_number
 from ..errors import InputError
-from . import _nodes, _profile, _sampling
+from . import _nodes, _profile, _rounding, _sampling
 from .vehicle import Vehicle, load_vehicle
 
 
@@ -82,6 +82,7 @@ _JERK_POWERS = (1 / 3, 1 / 3, 1 / 3, 0.5, 0.5, 0.5, 1.0)
 # limit left to the speed changes never below _MIN_BUDGET (windows at most ~3x longer)
 _SPLIT_ROUNDS = 5
 _MIN_BUDGET = 0.6
+_ROUND_DIPS = (0.25, 0.0)  # the window where a sample chord was blocked: a quarter, then the polyline
 _TOL = 0.002  # relative slack of the internal check (0.2 %; the goal is no excess beyond 1 %)
 
 
@@ -172,12 +173,15 @@ class Trajectory:
 class _Geometry:
     """The polyline with its arc length: vertex ``S``, segment lengths ``L``, unit tangents ``U``."""
 
-    def __init__(self, P: np.ndarray):
+    def __init__(self, P: np.ndarray, S: np.ndarray | None = None):
+        """``S``: the vertices' arc lengths when they are not the chords' (the samples of a
+        rounded curve at its own arc-length parameter)."""
         self.P = P
         d = np.diff(P, axis=0)
-        self.L = np.linalg.norm(d, axis=1)
-        self.U = d / self.L[:, None]
-        self.S = np.concatenate(([0.0], np.cumsum(self.L)))
+        chord = np.linalg.norm(d, axis=1)
+        self.U = d / chord[:, None]
+        self.S = np.concatenate(([0.0], np.cumsum(chord))) if S is None else S
+        self.L = np.diff(self.S) if S is not None else chord
         self.length = float(self.S[-1])
 
     def at(self, s: np.ndarray) -> np.ndarray:
@@ -340,23 +344,89 @@ def _split_jerk(p: np.ndarray, dt: float, r3: np.ndarray, J: float):
 
 
 def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
-                     speed_cap: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> Trajectory:
+                     speed_cap: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                     round_m: float = 0.0, free: Callable | None = None) -> Trajectory:
     """The polyline ``path`` (M, 3) flown from rest to rest within ``vehicle``'s limits.
 
     ``vehicle``: a :class:`Vehicle`, a built-in name, a vehicle file or ``None`` (the default).
     ``speed_cap(points (K, 3), unit_tangents (K, 3)) -> (K,)``: an extra limit on the ground
-    speed along the path (e.g. the airspeed limit in wind).  Samples every ``dt`` seconds lie
-    on the polyline; limits hold by finite differences of the samples (see the module doc).
-    Bad input raises :class:`uavplan.InputError`.
+    speed along the path (e.g. the airspeed limit in wind).
+
+    ``round_m`` = 0: the samples every ``dt`` seconds lie on the polyline.  ``round_m`` > 0:
+    on its rounded curve (:mod:`._rounding`: C2 between the corners sharper than 30 deg,
+    within about ``round_m / 3`` of the polyline), so that the limits hold between the samples
+    too and the flight time no longer depends on ``dt``.  ``free(a (K, 3), b (K, 3)) -> (K,)
+    bool`` (a world's ``segments_free``): the chords between consecutive samples are checked
+    with it, and each stretch with blocked chords (and ``round_m`` either side) is flown again
+    with a quarter of the window, then as the polyline, the window changing over
+    ``_rounding.RAMP_M`` so that the curve stays C2; ``info["round_reduced"]`` counts those
+    stretches and ``info["round_blocked"]`` the chords still blocked after that (0 unless the
+    polyline itself is cut at the sample resolution).
+    Without ``free`` the caller checks the samples.  Limits hold by finite differences of the
+    samples (see the module doc).  Bad input raises :class:`uavplan.InputError`.
     """
     veh = load_vehicle(vehicle)
     dt = _check_dt(dt)
     P = _check_path(path)
+    if not (is_finite_number(round_m) and 0.0 <= round_m <= 1e3):
+        raise InputError(f"round_m must be a number of metres between 0 and 1000, got {round_m!r}")
     if len(P) == 1:
         return _finish(None, P, np.zeros(1), None, dt, veh, {"rounds": 0, "filter_s": 0.0, "pieces": 1, "time_scale": 1.0})
-    g = _Geometry(P)
+    if not (round_m > 0.0 and len(P) >= 3):
+        tr = _parametrize(_Geometry(P), None, veh, dt, speed_cap)
+        if free is not None:
+            tr.info["round_blocked"] = _blocked(free, tr.p).size
+        return tr
+    S = _Geometry(P).S
+    dips = []
+    for attempt in range(len(_ROUND_DIPS) + 1):
+        curve = _rounding.RoundedCurve(P, S, float(round_m), dips=dips)
+        sigma = curve.grid(max(_GRID_M, float(S[-1]) / _MAX_NODES))
+        tr = _parametrize(_Geometry(curve.at(sigma), sigma), curve, veh, dt, speed_cap)
+        tr.info["round_m"] = float(round_m)
+        if free is None:
+            return tr
+        bad = _blocked(free, tr.p)
+        tr.info["round_blocked"] = int(bad.size)
+        tr.info["round_reduced"] = len(dips)
+        if bad.size == 0 or attempt == len(_ROUND_DIPS):
+            return tr
+        # each stretch holding blocked chords is flown again with a smaller window (a
+        # quarter, then none), the rest of the curve as it was
+        for lo, hi in _stretches(tr.s[bad], tr.s[bad + 1], float(round_m)):
+            dips.append((lo, hi, _ROUND_DIPS[attempt]))
+    return tr
+
+
+def _stretches(a: np.ndarray, b: np.ndarray, pad: float) -> list:
+    """The arc-length intervals [a_k - pad, b_k + pad] merged where they overlap."""
+    out = []
+    for lo, hi in sorted(zip(a - pad, b + pad)):
+        if out and lo <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], hi)
+        else:
+            out.append([lo, hi])
+    return [(float(lo), float(hi)) for lo, hi in out]
+
+
+def _blocked(free: Callable, p: np.ndarray) -> np.ndarray:
+    """Indices k of the sample chords p[k] -> p[k + 1] that ``free`` refuses."""
+    if len(p) < 2:
+        return np.zeros(0, np.int64)
+    ok = np.asarray(free(np.ascontiguousarray(p[:-1]), np.ascontiguousarray(p[1:])), bool)
+    return np.nonzero(~ok)[0]
+
+
+def _parametrize(g: _Geometry, curve, veh: Vehicle, dt: float, speed_cap) -> Trajectory:
+    """The time parametrisation of the geometry ``g`` (the polyline, or the samples of the
+    rounded ``curve`` at its arc-length parameter, positions then taken on the curve)."""
+    P = g.P
     chord = _chords(g)
     kink = _kink_caps(g, veh, dt, chord)
+    if curve is not None:
+        # the samples of the rounded curve are not kinks of what is flown: only the corners
+        # between its pieces and the vertices of a piece flown as the polyline are
+        kink[~curve.kinks(g.S)] = np.inf
     hold_dip = veh.max_accel_ms2 / veh.max_jerk_ms3 + 4.0 * dt
     extra = np.sort(np.clip(_kink_nodes(g, kink, hold_dip), 0.0, g.length))
     s, seg, vertex = _nodes.grid(g.S, g.L, max(_GRID_M, g.length / _MAX_NODES), extra)
@@ -415,7 +485,7 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
                              f"a trajectory holds ({MAX_SAMPLES:.0e}); fly a shorter path or a larger dt")
         sf, vf, wk = _sampling.filtered_samples(s, vr, pt, pacc, pI, switch, T, tau0, dt, n)
         sf[-1] = g.length
-        p = _sampling.points_at(P, g.S, g.L, sf)
+        p = _sampling.points_at(P, g.S, g.L, sf) if curve is None else curve.at(sf)
         r1, r2, r3 = _sampling.fd_ratios(p, dt, *lim)
         ru = None
         if user is not None:
@@ -469,6 +539,8 @@ def warmup() -> None:
     _nodes.warmup()
     _profile.warmup()
     _sampling.warmup()
+    _rounding.warmup()
+    time_parametrize(np.array([[0.0, 0, 0], [10, 0, 0], [10, 10, 2], [12, 14, 2]]), round_m=1.0)
     time_parametrize(np.array([[0.0, 0, 0], [10, 0, 0], [10, 10, 2], [12, 14, 2]]))
     _WARM.append(True)
 

@@ -171,6 +171,22 @@ def _exact_leg(world, a, b) -> bool:
     return bool((world.point_free(b) and leg_clear(world, a, b)) or (world.point_free(a) and leg_clear(world, b, a)))
 
 
+def segments_clear(world, A, B) -> np.ndarray:
+    """(K,) bool: the segments A[k] -> B[k] free as :func:`first_blocked_segment` takes them
+    (the kernels' test, escape legs exactly), for checking what is flown along a path."""
+    A = np.ascontiguousarray(np.asarray(A, float).reshape(-1, 3))
+    B = np.ascontiguousarray(np.asarray(B, float).reshape(-1, 3))
+    ok = np.asarray(world.segments_free(A, B), bool).copy()
+    if world.clearance > 0:
+        return ok
+    for k in np.nonzero(~ok)[0]:
+        # a piece of an escape leg: axis-parallel, exactly clear but for one end (on the face
+        # the leg leaves; the samples next to it lie within the kernels' margin of it)
+        a, b = A[k], B[k]
+        ok[k] = np.count_nonzero(a != b) == 1 and (leg_clear(world, a, b) or leg_clear(world, b, a))
+    return ok
+
+
 def first_blocked_segment(world, path) -> int:
     """Index of the first segment of ``path`` that is not free, or -1.  The kernels' test,
     except that a segment they refuse is taken as free when it is an escape leg (a start,
