@@ -392,12 +392,14 @@ _CORNERS: dict = {}
 
 def _flown_j(vehicle, pts) -> float:
     """Energy (J) of flying ``pts`` as ``uavplan.fly`` does in an empty world (gentle
-    corners rounded by ``densify``, then ``time_parametrize``), still air."""
+    corners rounded by ``densify``, then ``time_parametrize`` along the rounded curve, which
+    an empty world never refuses), still air."""
+    from .fly import ROUND_M
     from .geometry import densify
     from .trajectory import time_parametrize
 
     P, _ = densify(None, np.asarray(pts, float))
-    return trajectory_energy(time_parametrize(P, vehicle), vehicle, None)["energy_wh"] * 3600.0
+    return trajectory_energy(time_parametrize(P, vehicle, round_m=ROUND_M), vehicle, None)["energy_wh"] * 3600.0
 
 
 def _corner_key(a, b):
@@ -411,7 +413,8 @@ def corner_energy(vehicle, d_in, d_out) -> np.ndarray:
     energy of flying two ``CORNER_LEG_M`` legs along ``d_in`` then ``d_out`` as
     :func:`uavplan.fly` flies them (the corner rounded, the slow-down to the speed the turn
     allows, the acceleration back), less the mean of the two straight flights of the same
-    length along each direction (which carry the same start and stop); floored at 0.
+    length along each direction (which carry the same start and stop); floored at 0 (below
+    1e-9 of the straight flights' energy).
     Still air and level ground are rotation-symmetric, so one flight serves every pair
     with the same climb components, horizontal sizes and horizontal angle (cached per vehicle)."""
     a = np.asarray(d_in, float).reshape(-1, 3)
@@ -428,7 +431,8 @@ def corner_energy(vehicle, d_in, d_out) -> np.ndarray:
             o = np.array([0.0, 0.0, 2.0 * L])  # off the ground: a descent has room
             pair = _flown_j(vehicle, [o, o + L * u, o + L * (u + v)])
             straight = 0.5 * (_flown_j(vehicle, [o, o + 2 * L * u]) + _flown_j(vehicle, [o, o + 2 * L * v]))
-            cache[key] = max(0.0, pair - straight)
+            # round-off of the rounded curve leaves ~1e-12 J on a straight "corner"
+            cache[key] = pair - straight if pair - straight > 1e-9 * straight else 0.0
         out[i] = cache[key]
     return out
 
