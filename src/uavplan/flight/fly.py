@@ -227,7 +227,11 @@ def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None,
     msg = f"{metrics['flight_time_s']:.1f} s flight"
     if "densify" in info:
         di = info["densify"]
-        msg += f" (geometry: {di['rounded']} of {di['spans']} spans rounded)"
+        msg += f" (geometry: {di['rounded']} of {di['spans']} spans rounded"
+        k = info.get("rounding", {}).get("round_reduced", 0)
+        if k:
+            msg += f"; {k} stretch{'es' if k > 1 else ''} of its {ROUND_M:g} m curve flown with a smaller window"
+        msg += ")"
     return FlightResult(True, msg, traj, metrics, info)
 
 

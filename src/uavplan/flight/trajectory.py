@@ -2,7 +2,10 @@
 
 ``time_parametrize(path, vehicle)`` keeps the geometry: every sample lies on the given
 polyline (linear interpolation in arc length ``s``), so the trajectory is as collision-free as
-the path.  Only the timing ``s(t)`` is chosen:
+the path.  With ``round_m`` the samples lie on its rounded curve instead (:mod:`._rounding`,
+exact at every sample; the caps below are computed on the curve's samples at its own
+arc-length parameter, only its corners being kinks), checked by the caller or by ``free``.
+Only the timing ``s(t)`` is chosen:
 
 1. caps on the speed along the path at every node of a fine arc-length grid
    (:mod:`._nodes`): horizontal speed, climb and descent rate (from the segment's
@@ -98,7 +101,7 @@ class Trajectory:
     metrics: dict
     wind: Any = None  # a wind object (issue 14) or None
     s: np.ndarray | None = None  # (N,) arc length along the path of each sample
-    path: np.ndarray | None = None  # (M, 3) the geometry the samples lie on
+    path: np.ndarray | None = None  # (M, 3) the flown geometry: the polyline, or the rounded curve every ~0.2 m
     info: dict = field(default_factory=dict)  # how the profile was found (rounds, filter, scaling)
 
     @property
