@@ -2,6 +2,8 @@
 fly): exact against a convolution written here, through its corners, checked free sample
 chord by sample chord, and a flight time that no longer depends on the sample rate."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -140,3 +142,23 @@ def test_samples_whose_chord_cuts_into_a_building_are_not_flown():
     assert first_bad_segment(w, unchecked.p) != -1
     fine = uavplan.fly(P, world=w, dt=0.02)  # fine enough: flown, and free
     assert fine.success and first_bad_segment(w, fine.trajectory.p) == -1
+
+
+def test_fly_cli_round_m(tmp_path, capsys):
+    from cli_util import expect_error, run_cli
+
+    w = uavplan.paper_city(0)
+    r = uavplan.plan(w, method="drrt_plus", seed=0)
+    wf, rf = tmp_path / "w.json", tmp_path / "r.json"
+    w.to_json(wf)
+    r.save(rf, world=str(wf))
+    times = {}
+    for m in ("0", "2"):
+        out = tmp_path / f"t{m}.json"
+        proc = run_cli("fly", rf, "--out", out, "--round-m", m, "--dt", "0.05")
+        assert proc.returncode == 0, proc.stderr
+        times[m] = json.loads(out.read_text())["metrics"]["flight_time_s"]
+    assert times["2"] < times["0"]  # at 20 Hz the polyline's vertices already cost time
+    for bad in ("-1", "nan", "1e9"):
+        expect_error(capsys, ["fly", rf, "--out", tmp_path / "x.json", "--round-m", bad], "round_m")
+        assert not (tmp_path / "x.json").exists()

@@ -18,6 +18,7 @@ from typing import Callable
 import numpy as np
 
 from .._io import read_result_file
+from ..checks import is_finite_number
 from ..errors import InputError
 from ..world.endpoints import first_blocked_segment, segments_clear
 from .geometry import densify as densify_path
@@ -176,19 +177,22 @@ def _xyz(p) -> str:
 
 
 def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None, densify: bool = True,
-        speed_cap: Callable | None = None) -> FlightResult:
+        speed_cap: Callable | None = None, round_m: float = ROUND_M) -> FlightResult:
     """Fly a planned result (or an (M, 3) path) with ``vehicle``: the trajectory and its metrics.
 
     ``world``: the world to check the flyable geometry in (default: the one the result names
     or embeds; a bare path or a PlanResult needs it given, else its smoothed path is flown
     as it is).  With a world the path is densified and flown along its rounded curve
-    (``ROUND_M``), every sample chord checked free in the world (``extra["rounding"]``;
-    ``docs/trajectory.md``); ``densify=False`` flies the polyline as it is.  ``wind`` (with ``at(points)``) limits the ground speed so that the airspeed
+    (window ``round_m``, default ``ROUND_M``; 0: the densified polyline), every sample chord
+    checked free in the world (``extra["rounding"]``; ``docs/trajectory.md``);
+    ``densify=False`` flies the polyline as it is.  ``wind`` (with ``at(points)``) limits the ground speed so that the airspeed
     stays within ``vehicle.max_airspeed_ms``; ``speed_cap`` adds any other ground-speed limit.
     Bad input raises :class:`uavplan.InputError`; a result without a path gives
     ``success=False``.
     """
     veh = load_vehicle(vehicle)
+    if not (is_finite_number(round_m) and 0.0 <= round_m <= 1e3):
+        raise InputError(f"round_m must be a number of metres between 0 and 1000, got {round_m!r}")
     if isinstance(wind, str):
         from .wind import parse_wind
 
@@ -205,7 +209,7 @@ def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None,
         if aw is None or not densify:  # nothing to check a rounded curve in, or asked for the polyline
             traj = time_parametrize(P, veh, dt=dt, speed_cap=cap)
         else:
-            traj = time_parametrize(P, veh, dt=dt, speed_cap=cap, round_m=ROUND_M,
+            traj = time_parametrize(P, veh, dt=dt, speed_cap=cap, round_m=round_m,
                                     free=lambda a, b: segments_clear(aw, a, b))
             info["rounding"] = {k: traj.info[k] for k in ("round_m", "round_reduced", "round_blocked")
                                 if k in traj.info}
@@ -230,7 +234,7 @@ def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None,
         msg += f" (geometry: {di['rounded']} of {di['spans']} spans rounded"
         k = info.get("rounding", {}).get("round_reduced", 0)
         if k:
-            msg += f"; {k} stretch{'es' if k > 1 else ''} of its {ROUND_M:g} m curve flown with a smaller window"
+            msg += f"; {k} stretch{'es' if k > 1 else ''} of its {round_m:g} m curve flown with a smaller window"
         msg += ")"
     return FlightResult(True, msg, traj, metrics, info)
 

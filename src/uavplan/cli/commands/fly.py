@@ -19,6 +19,9 @@ def register(sub):
                    help="geo-reference of the local (0, 0, 0) for the CSV's lat/lon/alt (default: the world's)")
     p.add_argument("--no-densify", action="store_true",
                    help="fly the smoothed path's polyline as it is (every vertex a kink: slow in turns)")
+    p.add_argument("--round-m", type=float, default=None, metavar="M",
+                   help="window of the rounded curve the samples lie on, in metres (default 2; 0: on the "
+                        "densified polyline, slower at a fine --dt; docs/trajectory.md)")
     p.add_argument("--out", required=True, help="trajectory file: .csv (SPEC section 7 columns) or .json")
     p.add_argument("--png", help="altitude and speed against distance and time, over the buildings")
     p.set_defaults(func=run)
@@ -37,7 +40,8 @@ def run(args) -> int:
 
     wind = parse_wind(args.wind) if args.wind else None
     f = fly(d, vehicle, dt=args.dt, world=world, densify=not args.no_densify,
-            wind=None if wind is None or wind.is_calm else wind)
+            wind=None if wind is None or wind.is_calm else wind,
+            **({} if args.round_m is None else {"round_m": args.round_m}))
     if not f.success:
         print(f"fly: FAILED - {f.message}")
         return 1
