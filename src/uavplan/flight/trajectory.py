@@ -391,7 +391,9 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
             return tr
         bad = _blocked(free, tr.p)
         tr.info["round_blocked"] = int(bad.size)
-        tr.info["round_reduced"] = len(dips)
+        # stretches flown with a smaller window (one reduced twice counts once)
+        tr.info["round_reduced"] = len(_stretches(np.array([d[0] for d in dips]), np.array([d[1] for d in dips]),
+                                                  0.0)) if dips else 0
         if bad.size == 0 or attempt == len(_ROUND_DIPS):
             return tr
         # each stretch holding blocked chords is flown again with a smaller window (a
