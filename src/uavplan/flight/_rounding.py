@@ -188,7 +188,6 @@ class RoundedCurve:
         self.starts = np.ascontiguousarray(S[self.bounds])
         self.length = float(S[-1])
         self.dips = [tuple(map(float, d)) for d in dips]
-        self._h = _GRID_FALLBACK
 
     def window_at(self, sq: np.ndarray) -> np.ndarray:
         """The window used at each arc length of ``sq``."""
@@ -219,7 +218,6 @@ class RoundedCurve:
         """Arc lengths about ``h`` apart (at most ``h``) within each piece, both bounds of
         every piece included (the corners stay vertices), and the polyline's vertices where
         the window is too small for that spacing to see (they may be kinks there)."""
-        self._h = float(h)
         parts = []
         for k in range(len(self.win)):
             a, b = self.starts[k], self.starts[k + 1]
@@ -232,14 +230,11 @@ class RoundedCurve:
             x = np.union1d(x, v)
         return x
 
-    def kinks(self, sigma: np.ndarray) -> np.ndarray:
-        """Which of the arc lengths ``sigma`` (from :meth:`grid`) may be kinks of what is
-        flown: the pieces' bounds, and the points where the window is too small for the grid
-        to see its rounding."""
-        return np.isin(sigma, self.starts) | (self.window_at(sigma) < 2.0 * self._h)
-
-
-_GRID_FALLBACK = 0.2
+    def kinks(self, sigma: np.ndarray, h: float) -> np.ndarray:
+        """Which of the arc lengths ``sigma`` (from :meth:`grid` with spacing ``h``) may be
+        kinks of what is flown: the pieces' bounds, and the points where the window is too
+        small for a grid of spacing ``h`` to see its rounding."""
+        return np.isin(sigma, self.starts) | (self.window_at(sigma) < 2.0 * float(h))
 
 
 def warmup() -> None:

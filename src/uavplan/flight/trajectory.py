@@ -384,8 +384,10 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
     dips = []
     for attempt in range(len(_ROUND_DIPS) + 1):
         curve = _rounding.RoundedCurve(P, S, float(round_m), dips=dips)
-        sigma = curve.grid(max(_GRID_M, float(S[-1]) / _MAX_NODES))
-        tr = _parametrize(_Geometry(curve.at(sigma), sigma), curve, veh, dt, speed_cap)
+        h = max(_GRID_M, float(S[-1]) / _MAX_NODES)
+        sigma = curve.grid(h)
+        tr = _parametrize(_Geometry(curve.at(sigma), sigma), curve, veh, dt, speed_cap,
+                          kinks=curve.kinks(sigma, h))
         tr.info["round_m"] = float(round_m)
         if free is None:
             return tr
@@ -422,16 +424,17 @@ def _blocked(free: Callable, p: np.ndarray) -> np.ndarray:
     return np.nonzero(~ok)[0]
 
 
-def _parametrize(g: _Geometry, curve, veh: Vehicle, dt: float, speed_cap) -> Trajectory:
+def _parametrize(g: _Geometry, curve, veh: Vehicle, dt: float, speed_cap, kinks=None) -> Trajectory:
     """The time parametrisation of the geometry ``g`` (the polyline, or the samples of the
-    rounded ``curve`` at its arc-length parameter, positions then taken on the curve)."""
+    rounded ``curve`` at its arc-length parameter, positions then taken on the curve;
+    ``kinks``: which of those samples may be kinks of what is flown)."""
     P = g.P
     chord = _chords(g)
     kink = _kink_caps(g, veh, dt, chord)
-    if curve is not None:
+    if kinks is not None:
         # the samples of the rounded curve are not kinks of what is flown: only the corners
         # between its pieces and the vertices of a piece flown as the polyline are
-        kink[~curve.kinks(g.S)] = np.inf
+        kink[~kinks] = np.inf
     hold_dip = veh.max_accel_ms2 / veh.max_jerk_ms3 + 4.0 * dt
     extra = np.sort(np.clip(_kink_nodes(g, kink, hold_dip), 0.0, g.length))
     s, seg, vertex = _nodes.grid(g.S, g.L, max(_GRID_M, g.length / _MAX_NODES), extra)
