@@ -10,7 +10,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import InputError
+from .errors import InputError, file_error
 
 #: temporary files are named ``.<name>.<pid>.<random><suffix>`` beside their output, so a
 #: temp left by a killed process (kill -9 runs no clean-up) is recognised and removed by the
@@ -29,14 +29,14 @@ def output_target(path) -> Path:
     except FileNotFoundError:
         return target
     except OSError as e:
-        raise InputError(f"{path}: cannot be written ({e.strerror or e})") from None
+        raise file_error(path, f"cannot be written ({e.strerror or e})") from None
     if stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{path}: is a directory")
+        raise file_error(path, "is a directory")
     if not stat.S_ISREG(st.st_mode):
         kind = ("a character device" if stat.S_ISCHR(st.st_mode) else "a block device" if stat.S_ISBLK(st.st_mode)
                 else "a FIFO" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
                 else "not a regular file")
-        raise InputError(f"{path}: is {kind}; outputs are written to regular files or new paths only")
+        raise file_error(path, f"is {kind}; outputs are written to regular files or new paths only")
     return target
 
 
@@ -135,7 +135,7 @@ def read_result_file(path) -> dict:
 
     d = read_json(path)
     if not isinstance(d, dict) or d.get("format") != RESULT_FORMAT:
-        raise InputError(f"{path}: not a {RESULT_FORMAT} file (its 'format' is "
+        raise file_error(path, f"not a {RESULT_FORMAT} file (its 'format' is "
                          f"{d.get('format') if isinstance(d, dict) else None!r})")
     # the fields the readers look into, by type: a hand-edited file gets one line naming
     # the field, not an internal error where it is first used
@@ -144,15 +144,15 @@ def read_result_file(path) -> dict:
                             ("message", str, "a string")):
         v = d.get(key)
         if v is not None and not isinstance(v, kind):
-            raise InputError(f"{path}: '{key}' must be {what}, got {type(v).__name__}")
+            raise file_error(path, f"'{key}' must be {what}, got {type(v).__name__}")
     params = d.get("params") or {}
     for key, kind, what in (("geozones", dict, "an object"), ("no_fly", list, "a list")):
         v = params.get(key)
         if v is not None and not isinstance(v, kind):
-            raise InputError(f"{path}: 'params.{key}' must be {what}, got {type(v).__name__}")
+            raise file_error(path, f"'params.{key}' must be {what}, got {type(v).__name__}")
     mission = (d.get("extra") or {}).get("mission")
     if mission is not None and not isinstance(mission, dict):
-        raise InputError(f"{path}: 'extra.mission' must be an object, got {type(mission).__name__}")
+        raise file_error(path, f"'extra.mission' must be an object, got {type(mission).__name__}")
     d["_where"] = str(path)
     return d
 
@@ -165,19 +165,19 @@ def read_json(path, *, object_required: bool = False):
 
     path = Path(path)
     if not path.exists():
-        raise InputError(f"{path}: no such file")
+        raise file_error(path, "no such file")
     if path.is_dir():
-        raise InputError(f"{path}: is a directory")
+        raise file_error(path, "is a directory")
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+        raise file_error(path, "not a UTF-8 text file") from None
     try:
         d = json.loads(text)
     except json.JSONDecodeError as e:
-        raise InputError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+        raise file_error(path, f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     except RecursionError:
-        raise InputError(f"{path}: JSON nested too deeply") from None
+        raise file_error(path, "JSON nested too deeply") from None
     if object_required and not isinstance(d, dict):
-        raise InputError(f"{path}: the file must hold a JSON object")
+        raise file_error(path, "the file must hold a JSON object")
     return d

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, PointError
 from .params import Param
 from .world.model import Box, Prism, obstacle_from_dict, obstacles_from_list
 
@@ -166,11 +166,11 @@ def apply_airspace(world, params: dict, no_fly=None, start=None, goal=None):
             lo_, hi_ = z.bbox
             probe = world.__class__(np.minimum(lo_, p) - 1, np.maximum(hi_, p) + 1, [z], margin=world.margin)
             if not probe.point_free(p):
-                raise InputError(f"{name} {p.tolist()} is inside no-fly zone {i}")
+                raise PointError(f"{name} {p.tolist()} is inside no-fly zone {i}", name=name, reason="no-fly")
     derived = world.replace(bounds_max=hi, obstacles=list(world.obstacles) + zones).with_clearance(clearance)
     if clearance > 0:
         for name, p in (("start", start), ("goal", goal)):
             if p is not None and derived.in_bounds(p) and not derived.point_free(p):
-                raise InputError(f"{name} {np.asarray(p, float).tolist()} is within the clearance "
-                                 f"({clearance} m) of an obstacle")
+                raise PointError(f"{name} {np.asarray(p, float).tolist()} is within the clearance "
+                                 f"({clearance} m) of an obstacle", name=name, reason="clearance")
     return derived, ([z.to_dict() for z in zones] if zones else None)

@@ -17,7 +17,7 @@ import numpy as np
 from . import planners, progress
 from .airspace import AIRSPACE_PARAMS, apply_airspace
 from .checks import check_seed, vec3
-from .errors import InputError
+from .errors import InputError, PointError
 from .geopoint import degree_hint, to_local_point
 from .metrics import compute_metrics, path_length
 from .params import Param
@@ -109,8 +109,8 @@ def _plan_on_terrain(world, start, goal, method, seed, options) -> PlanResult:
     try:
         r = plan(tw, start, goal, method=method, seed=seed, **options)
     except InputError as e:  # a point in the ground as modelled (cells at their highest ground)
-        note = ground_cell_note(world, terrain, points, str(e), cell, options.get("clearance_m") or 0.0)
-        raise InputError(f"{e}{note}") from None
+        note = ground_cell_note(world, terrain, points, e, cell, options.get("clearance_m") or 0.0)
+        raise e.reworded(f"{e}{note}") from None
     r.params.update(dem=str(dem), dem_fingerprint=terrain.fingerprint, terrain_cell_m=float(cell), ceiling_m=ceiling,
                     ceiling_reference="AGL (DEM)")
     r.planned_world = world
@@ -150,8 +150,9 @@ def _plan_mission(world, start, goal, via, order, return_home, method, seed, opt
             raise InputError(f"{n} {p.tolist()} is above {binding_top(world, params['ceiling_m'])}")
         # on an obstacle's face is fine, as for one plan (World.check_endpoint; its leg escapes)
         if not derived.point_free(p) and (derived.clearance > 0 or in_interior(derived, p)):
-            raise InputError(f"{n} {p.tolist()} is inside an obstacle or a no-fly zone"
-                             + (f" (or within the clearance, {params['clearance_m']} m)" if params["clearance_m"] else ""))
+            raise PointError(f"{n} {p.tolist()} is inside an obstacle or a no-fly zone"
+                             + (f" (or within the clearance, {params['clearance_m']} m)" if params["clearance_m"] else ""),
+                             name=n, reason="obstacle" if in_interior(derived, p) else "clearance")
     energy = None
     leg_options = dict(options)
     if vehicle is not None or wind is not None or params.get("cost") == "energy":
@@ -207,12 +208,12 @@ def _endpoint(world, p, what):
         try:
             q = vec3(p, what)
         except InputError:  # not three finite numbers: the check's own message says so
-            raise InputError(str(e)) from None
+            raise e.reworded(str(e)) from None
         if world.in_bounds([q[0], q[1], world.lo[2]]) and q[2] > world.hi[2]:
             from .airspace import binding_top
 
-            raise InputError(f"{e}: it is above {binding_top(world, None)}") from None
-        raise InputError(f"{e}{degree_hint(world, p, what)}") from None
+            raise e.reworded(f"{e}: it is above {binding_top(world, None)}") from None
+        raise e.reworded(f"{e}{degree_hint(world, p, what)}") from None
 
 
 #: the kinds of world the warm-up plans on (one small world each, ``_warm_world``)

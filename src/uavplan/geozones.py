@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from .checks import is_finite_number
-from .errors import InputError
+from .errors import InputError, file_error
 
 FT = 0.3048
 ZONE_TYPES = ("USPACE", "PROHIBITED", "REQ_AUTHORIZATION", "CONDITIONAL", "NO_RESTRICTION")
@@ -366,7 +366,7 @@ def parse_geozones(d, where: str = "geozones") -> list:
         d = {"type": "FeatureCollection", "features": [d]}
     if not isinstance(d, dict) or not isinstance(d.get("features"), list):
         keys = f" (its keys: {', '.join(sorted(d)[:5])}: an ED-318 fragment?)" if isinstance(d, dict) else ""
-        raise InputError(f"{where}: not an ED-318 / ED-269 zone file: it needs a 'features' list{keys}")
+        raise file_error(where, f"not an ED-318 / ED-269 zone file: it needs a 'features' list{keys}")
     meta = d.get("metadata")
     if isinstance(meta, dict):
         for k in ("validFrom", "validTo", "issued", "creationDate", "updateDateTime"):
@@ -422,9 +422,9 @@ def parse_geozones(d, where: str = "geozones") -> list:
             zones.append(GeoZone(str(ident), _text(props.get("name")), ztype, vols, periods))
     if probs.items:
         more = f" (and {len(probs.items) - 4} more)" if len(probs.items) > 4 else ""
-        raise InputError(f"{where}: invalid geozone file: " + "; ".join(probs.items[:4]) + more)
+        raise file_error(where, "invalid geozone file: " + "; ".join(probs.items[:4]) + more)
     if not zones:
-        raise InputError(f"{where}: the file holds no zones")
+        raise file_error(where, "the file holds no zones")
     return zones
 
 
@@ -582,9 +582,9 @@ def geozones_for_plan(path_or_zones, world, at=None, avoid_conditional=False, pa
     try:
         prisms, records, report = zone_obstacles(zones, world, at, avoid_conditional, pad_m)
     except InputError as e:  # a zone the file holds but the world cannot take: name the file too
-        if isinstance(path_or_zones, list) or str(e).startswith(str(path_or_zones)):
+        if isinstance(path_or_zones, list):
             raise
-        raise InputError(f"{path_or_zones}: {e}") from None
+        raise e.in_file(path_or_zones) from None
     for name, p in (("start", start), ("goal", goal), *stops):
         if p is None:
             continue

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from .checks import is_finite_number
-from .errors import InputError
+from .errors import InputError, PointError
 
 DEFAULT_CELL_M = 10.0
 MERGE_TOL_M = 0.5
@@ -302,14 +302,15 @@ def check_on_terrain(world, terrain, p, what: str, ceiling_m=None) -> None:
                          f"{name}, over the ceiling of {float(ceiling_m):g} m above it")
 
 
-def ground_cell_note(world, terrain, points, message: str, cell_m: float, clearance_m: float = 0.0) -> str:
-    """What to add to plan()'s "inside an obstacle" / "within the clearance" error for a
-    named point that lies under the top of its terrain cell (each cell is a block up to the
-    highest ground in it, :func:`terrain_world`): the cause, and the way out.  "" otherwise."""
-    if "inside an obstacle" not in message and "within the clearance" not in message:
+def ground_cell_note(world, terrain, points, error, cell_m: float, clearance_m: float = 0.0) -> str:
+    """What to add to plan()'s error ``error`` that a named point (of ``points``) is inside an
+    obstacle or within the clearance, when that point lies under the top of its terrain cell
+    (each cell is a block up to the highest ground in it, :func:`terrain_world`): the cause,
+    and the way out.  "" otherwise."""
+    if not isinstance(error, PointError) or error.reason not in ("obstacle", "clearance"):
         return ""
     for what, p in points:
-        if not message.startswith(f"{what} "):
+        if what != error.name:
             continue
         q = _local_xyz(world, terrain, p, what)
         if q is None or any(np.all(ob.bbox[0][:2] <= q[:2]) and np.all(q[:2] <= ob.bbox[1][:2])

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import check_seed, is_finite_number
-from ..errors import InputError
+from ..errors import InputError, MissionError
 from ..flight.vehicle import load_vehicle
 from .conflicts import check_conflicts
 from .conflicts import warmup as warmup_checker
@@ -337,14 +337,14 @@ def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", 
         # a clock past MAX_CLOCK_S cannot hold the trajectories' samples apart (at 1e16 s a
         # float steps by 2 s): the plans written would fail their own strictly-increasing check
         if not (0.0 <= m.earliest_s < m.latest_s <= MAX_CLOCK_S):
-            raise InputError(f"mission {m.id}: need 0 <= earliest_s < latest_s <= {MAX_CLOCK_S:g} s, got "
-                             f"{m.earliest_s:g} and {m.latest_s:g}")
+            raise MissionError(f"mission {m.id}: need 0 <= earliest_s < latest_s <= {MAX_CLOCK_S:g} s, got "
+                             f"{m.earliest_s:g} and {m.latest_s:g}", mission=m.id)
     for m in missions:  # a point inside a building is bad input, as in plan (exit 2)
         for what, q in [("start", m.start), ("goal", m.goal)] + [(f"via[{j}]", v) for j, v in enumerate(m.via)]:
             q = np.asarray(q, float)
             if not world.point_free(q):
                 where = "outside the world bounds" if not world.in_bounds(q) else "inside an obstacle"
-                raise InputError(f"mission {m.id}: {what} {q.tolist()} is {where}")
+                raise MissionError(f"mission {m.id}: {what} {q.tolist()} is {where}", mission=m.id)
     # every vehicle named is read now: a name that is not one is bad input (exit 2), not a
     # mission left unplanned after the others were planned
     load_vehicle(vehicle)
@@ -353,7 +353,7 @@ def deconflict(world, missions, separation=None, *, planner: str = "drrt_plus", 
             try:
                 load_vehicle(m.vehicle)
             except InputError as e:
-                raise InputError(f"mission {m.id}: {e}") from None
+                raise MissionError(f"mission {m.id}: {e}", mission=m.id) from None
     layers = default_layers(world, missions, sep) if layers is None else tuple(float(h) for h in layers)
     for h in layers:  # a cruise altitude outside the world is a typo, not a mission that cannot fit
         if not (np.isfinite(h) and world.lo[2] < h < world.hi[2]):

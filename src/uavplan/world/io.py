@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Callable
 
 from .._io import read_json
-from ..errors import InputError
+from ..errors import InputError, file_error
 from .model import World
 
 _READERS: dict[str, Callable[[Path], World]] = {}
@@ -32,11 +32,11 @@ def load_world(path) -> World:
         raise InputError(f"a world file is named by a path, got {type(path).__name__}")
     path = Path(path)
     if not path.exists():
-        raise InputError(f"{path}: no such file")
+        raise file_error(path, "no such file")
     if path.is_dir():
-        raise InputError(f"{path}: is a directory, not a world file")
+        raise file_error(path, "is a directory, not a world file")
     name = path.name.lower()
     for suffix in sorted(_READERS, key=len, reverse=True):
         if name.endswith(suffix):
             return _READERS[suffix](path)
-    raise InputError(f"{path}: unknown world format (known suffixes: {', '.join(sorted(_READERS))})")
+    raise file_error(path, f"unknown world format (known suffixes: {', '.join(sorted(_READERS))})")

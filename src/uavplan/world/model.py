@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from ..checks import json_vec3, vec3
-from ..errors import InputError
+from ..errors import InputError, PointError
 from . import collision as C
 
 FORMAT = "uavplan.world/1"
@@ -501,16 +501,16 @@ class World:
         boundary is fine: obstacles are closed and a path may touch them)."""
         p = _vec3(p, what)
         if not self.in_bounds(p):
-            raise InputError(
-                f"{what} {p.tolist()} is outside the bounds {self.lo.tolist()}..{self.hi.tolist()}")
+            raise PointError(f"{what} {p.tolist()} is outside the bounds {self.lo.tolist()}..{self.hi.tolist()}",
+                             name=what, reason="bounds")
         if not self.point_free(p):
             from .endpoints import in_interior  # exact: a point on a face, edge or corner is valid
 
             if in_interior(self, p):
-                raise InputError(f"{what} {p.tolist()} is inside an obstacle")
+                raise PointError(f"{what} {p.tolist()} is inside an obstacle", name=what, reason="obstacle")
             if self.clearance > 0:
-                raise InputError(f"{what} {p.tolist()} is within the clearance ({self.clearance:g} m) "
-                                 "of an obstacle")
+                raise PointError(f"{what} {p.tolist()} is within the clearance ({self.clearance:g} m) "
+                                 "of an obstacle", name=what, reason="clearance")
         return p
 
     # ------------------------------------------------------------------ derived worlds

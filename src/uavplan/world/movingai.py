@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import file_error
 from .io import register_reader
 from .model import VoxelGrid, World
 
@@ -29,9 +29,9 @@ def _read_lines(path: Path) -> list[str]:
     try:
         return path.read_text(encoding="utf-8").splitlines()
     except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+        raise file_error(path, "not a UTF-8 text file") from None
     except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
+        raise file_error(path, "no such file") from None
 
 
 def _first_bad_line(path, lines, first: int, ncols: int, kinds, ranges=None) -> None:
@@ -42,21 +42,21 @@ def _first_bad_line(path, lines, first: int, ncols: int, kinds, ranges=None) -> 
         if not parts:
             continue
         if len(parts) != ncols:
-            raise InputError(f"{path}: line {ln + 1}: expected {ncols} numbers, got {lines[ln]!r}")
+            raise file_error(path, f"line {ln + 1}: expected {ncols} numbers, got {lines[ln]!r}")
         for c, (t, kind) in enumerate(zip(parts, kinds)):
             try:
                 v = kind(t)
             except ValueError:
                 what = "an integer" if kind is int else "a number"
-                raise InputError(f"{path}: line {ln + 1}: column {c + 1} must be {what}, got {t!r}") from None
+                raise file_error(path, f"line {ln + 1}: column {c + 1} must be {what}, got {t!r}") from None
             if kind is float and not np.isfinite(v):
-                raise InputError(f"{path}: line {ln + 1}: column {c + 1} must be finite, got {t!r}")
+                raise file_error(path, f"line {ln + 1}: column {c + 1} must be finite, got {t!r}")
             if ranges is not None and c < len(ranges) and not (0 <= v < ranges[c]):
                 if ranges[c] == np.inf:
-                    raise InputError(f"{path}: line {ln + 1}: column {c + 1} must be a non-negative "
+                    raise file_error(path, f"line {ln + 1}: column {c + 1} must be a non-negative "
                                      f"cell index, got {t}")
-                raise InputError(f"{path}: line {ln + 1}: coordinate {t} is outside 0..{ranges[c] - 1}")
-    raise InputError(f"{path}: malformed file")  # not reached when the fast parse was right to fail
+                raise file_error(path, f"line {ln + 1}: coordinate {t} is outside 0..{ranges[c] - 1}")
+    raise file_error(path, "malformed file")  # not reached when the fast parse was right to fail
 
 
 def read_3dmap(path) -> World:
@@ -64,19 +64,19 @@ def read_3dmap(path) -> World:
     path = Path(path)
     lines = _read_lines(path)
     if not lines:
-        raise InputError(f"{path}: line 1: empty file, expected 'voxel W H D'")
+        raise file_error(path, "line 1: empty file, expected 'voxel W H D'")
     head = lines[0].split()
     if len(head) != 4 or head[0].lower() != "voxel":
-        raise InputError(f"{path}: line 1: expected 'voxel W H D', got {lines[0]!r}")
+        raise file_error(path, f"line 1: expected 'voxel W H D', got {lines[0]!r}")
     try:
         dims = tuple(int(t) for t in head[1:])
     except ValueError:
-        raise InputError(f"{path}: line 1: W H D must be integers, got {lines[0]!r}") from None
+        raise file_error(path, f"line 1: W H D must be integers, got {lines[0]!r}") from None
     if min(dims) < 1:
-        raise InputError(f"{path}: line 1: W H D must be positive, got {lines[0]!r}")
+        raise file_error(path, f"line 1: W H D must be positive, got {lines[0]!r}")
     cells = dims[0] * dims[1] * dims[2]
     if cells > MAX_MAP_CELLS:
-        raise InputError(f"{path}: line 1: a {dims[0]}x{dims[1]}x{dims[2]} grid ({cells:,} cells) "
+        raise file_error(path, f"line 1: a {dims[0]}x{dims[1]}x{dims[2]} grid ({cells:,} cells) "
                          f"exceeds the limit of {MAX_MAP_CELLS:,} cells")
     body = " ".join(lines[1:]).split()
     try:
@@ -111,11 +111,11 @@ def read_3dscen(path) -> Scenario:
     path = Path(path)
     lines = _read_lines(path)
     if not lines or lines[0].split()[:1] != ["version"]:
-        raise InputError(f"{path}: line 1: expected 'version 1'")
+        raise file_error(path, "line 1: expected 'version 1'")
     if lines[0].split() != ["version", "1"]:
-        raise InputError(f"{path}: line 1: unsupported scenario version {lines[0]!r} (expected 'version 1')")
+        raise file_error(path, f"line 1: unsupported scenario version {lines[0]!r} (expected 'version 1')")
     if len(lines) < 2 or not lines[1].strip():
-        raise InputError(f"{path}: line 2: expected the map file name")
+        raise file_error(path, "line 2: expected the map file name")
     map_name = lines[1].strip()
     rows = [ln for ln in lines[2:] if ln.strip()]
     kinds = (int,) * 6 + (float, float)

@@ -23,7 +23,7 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ...errors import InputError
+    from ...errors import InputError, MissionError
     from ...fleet import deconflict, load_fleet
 
     out = check_out_path(args.out, JSON, kind="a plans file")
@@ -43,10 +43,8 @@ def run(args) -> int:
         r = deconflict(fleet.world, fleet.missions, fleet.separation, planner=args.planner, seed=args.seed,
                        vehicle=args.vehicle, layers=layers, mapper=mapper, repair=not args.no_repair,
                        buffer_m=args.buffer)
-    except InputError as e:  # a mission's values (a start in a building...): the file holds it
-        if str(e).startswith("mission "):
-            raise InputError(f"{args.fleet}: {e}") from None
-        raise
+    except MissionError as e:  # a mission's values (a start in a building...): the file holds them
+        raise e.in_file(args.fleet) from None
     m = r.metrics
     print(f"deconflict: {r.message}")
     print(f"  conflicts before {m['conflicts_before']}, after {m['conflicts']} (independent exact checker)")

@@ -31,9 +31,7 @@ def import_world(fmt: str, path, **options):
     try:
         return mod.read(path, **options)
     except InputError as e:  # the model's own checks (a coordinate beyond 1e9 m): the file is the cause
-        if str(e).startswith(str(path)):
-            raise
-        raise InputError(f"{path}: {e}") from None
+        raise e.in_file(path) from None
 
 
 __all__ = ["import_world", "ImportReport", "FORMATS"]

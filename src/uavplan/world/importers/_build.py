@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, file_error
 from ..footprints import need_shapely, polygonal_parts, prisms_from_polygon  # noqa: F401 - B.<name> in the importers
 from ..model import World
 
@@ -67,11 +67,11 @@ def horizontal_crs(crs_text: str, where: str):
     try:
         crs = pyproj.CRS.from_user_input(crs_text)
     except pyproj.exceptions.CRSError:
-        raise InputError(f"{where}: unknown coordinate reference system {crs_text!r}") from None
+        raise file_error(where, f"unknown coordinate reference system {crs_text!r}") from None
     if crs.is_compound:
         crs = crs.sub_crs_list[0]
     if not (crs.is_geographic or crs.is_projected):
-        raise InputError(f"{where}: CRS {crs_text!r} is neither geographic nor projected")
+        raise file_error(where, f"CRS {crs_text!r} is neither geographic nor projected")
     return crs
 
 
@@ -94,13 +94,13 @@ def check_plausible(crs, to_lonlat, xy_min, xy_max, where: str) -> None:
     if crs.is_geographic:
         if np.any(span > MAX_SPAN_DEG):
             km = span * [111.32 * np.cos(np.radians(np.clip(0.5 * (xy_min[1] + xy_max[1]), -89, 89))), 110.57]
-            raise InputError(f"{where}: with CRS {name} (longitude/latitude) the data would be "
+            raise file_error(where, f"with CRS {name} (longitude/latitude) the data would be "
                              f"{km[0]:.0f} x {km[1]:.0f} km wide; the coordinates look like metres of a "
                              f"projected CRS: name it with --crs EPSG:NNNN (crs= from Python)")
         return
     degrees = _looks_like_degrees(xy_min, xy_max)
     if degrees and float(np.max(span)) <= DEGREES_AS_METRES_SPAN_M:
-        raise InputError(f"{where}: with the projected CRS {name} the data would be "
+        raise file_error(where, f"with the projected CRS {name} the data would be "
                          f"{span[0]:.3g} x {span[1]:.3g} m wide; the coordinates look like "
                          f"longitude/latitude degrees: leave out --crs (GeoJSON is lon/lat by default) "
                          f"or pass --crs EPSG:4326")
@@ -119,7 +119,7 @@ def check_plausible(crs, to_lonlat, xy_min, xy_max, where: str) -> None:
                 if degrees else "name the CRS the file's coordinates are in with --crs EPSG:NNNN")
         where_ll = (f"lon {np.nanmean(lon):.4f}, lat {np.nanmean(lat):.4f}" if np.any(np.isfinite(lon))
                     else "no valid position")
-        raise InputError(f"{where}: the data fall outside the area of use of CRS {name} ({area.name}): "
+        raise file_error(where, f"the data fall outside the area of use of CRS {name} ({area.name}): "
                          f"{where_ll}; {hint}")
 
 
@@ -186,7 +186,7 @@ def assemble_world(prisms: list, report: ImportReport, origin: dict | None, meta
     """Bounds = data extent + ``pad`` horizontally, z from 0 to the tallest top + ``headroom``;
     default task: the south-west to the north-east corner of the free border, at 10 m."""
     if not prisms:
-        raise InputError(f"{report.source}: no buildings could be imported "
+        raise file_error(report.source, "no buildings could be imported "
                          f"(read {report.read}, skipped {dict(report.skipped)})")
     if not (pad > 0 and headroom > 0):
         raise InputError("pad and headroom must be positive")

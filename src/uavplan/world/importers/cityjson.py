@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import file_error
 from . import _build as B
 from ..._io import read_json
 
@@ -37,19 +37,19 @@ def _lod_key(g) -> float:
         return 0.0
 
 
-def _surfaces(g, where: str):
+def _surfaces(g, where: str, what: str):
     """The surfaces (lists of rings of vertex indices) of one geometry."""
     t = g.get("type")
     b = g.get("boundaries")
     if not isinstance(b, list):
-        raise InputError(f"{where}: geometry has no 'boundaries' list")
+        raise file_error(where, f"{what}: geometry has no 'boundaries' list")
     if t in ("MultiSurface", "CompositeSurface"):
         return b
     if t == "Solid":
         return [s for shell in b for s in shell]
     if t in ("MultiSolid", "CompositeSolid"):
         return [s for solid in b for shell in solid for s in shell]
-    raise InputError(f"{where}: unsupported geometry type {t!r}")
+    raise file_error(where, f"{what}: unsupported geometry type {t!r}")
 
 
 def _crs_of(d, crs_option):
@@ -67,27 +67,27 @@ def _crs_of(d, crs_option):
 
 def _vertices(d, where: str) -> np.ndarray:
     if "vertices" not in d:
-        raise InputError(f"{where}: no 'vertices' (a CityJSON file lists every vertex there)")
+        raise file_error(where, "no 'vertices' (a CityJSON file lists every vertex there)")
     try:
         V = np.asarray(d["vertices"], float)
     except (TypeError, ValueError):
-        raise InputError(f"{where}: 'vertices' must be a list of [x, y, z] numbers") from None
+        raise file_error(where, "'vertices' must be a list of [x, y, z] numbers") from None
     if V.ndim != 2 or V.shape[1] != 3 or len(V) == 0:
-        raise InputError(f"{where}: 'vertices' must be a non-empty list of [x, y, z]")
+        raise file_error(where, "'vertices' must be a non-empty list of [x, y, z]")
     tr = d.get("transform")
     if tr is not None:
         try:
             scale = np.asarray(tr["scale"], float).reshape(3)
             trans = np.asarray(tr["translate"], float).reshape(3)
         except (TypeError, ValueError, KeyError):
-            raise InputError(f"{where}: 'transform' needs 'scale' and 'translate' (3 numbers each)") from None
+            raise file_error(where, "'transform' needs 'scale' and 'translate' (3 numbers each)") from None
         if not (np.all(np.isfinite(scale)) and np.all(scale != 0) and np.all(np.isfinite(trans))
                 and np.all(np.abs(trans) <= 1e9)):  # a zero scale made every building flat: "none found"
-            raise InputError(f"{where}: 'transform' must have finite, non-zero 'scale' and a finite 'translate' "
+            raise file_error(where, "'transform' must have finite, non-zero 'scale' and a finite 'translate' "
                              f"(within +-1e9), got scale {scale.tolist()}, translate {trans.tolist()}")
         V = V * scale + trans
     if not np.all(np.isfinite(V)):
-        raise InputError(f"{where}: non-finite vertex coordinates")
+        raise file_error(where, "non-finite vertex coordinates")
     return V
 
 
@@ -99,13 +99,13 @@ def read(path, crs: str | None = None, pad: float = B.DEFAULT_PAD_M, headroom: f
     where = str(path)
     d = read_json(path)
     if not isinstance(d, dict) or d.get("type") != "CityJSON":
-        raise InputError(f"{where}: not a CityJSON file ('type' must be 'CityJSON')")
+        raise file_error(where, "not a CityJSON file ('type' must be 'CityJSON')")
     ver = str(d.get("version", ""))
     if not ver[:1] in ("1", "2"):
-        raise InputError(f"{where}: unsupported CityJSON version {ver!r} (1.x and 2.0 are read)")
+        raise file_error(where, f"unsupported CityJSON version {ver!r} (1.x and 2.0 are read)")
     objs = d.get("CityObjects")
     if not isinstance(objs, dict):
-        raise InputError(f"{where}: 'CityObjects' must be an object")
+        raise file_error(where, "'CityObjects' must be an object")
     V = _vertices(d, where)
     report = B.ImportReport("cityjson", where)
 
@@ -113,10 +113,10 @@ def read(path, crs: str | None = None, pad: float = B.DEFAULT_PAD_M, headroom: f
     for oid, o in objs.items():
         if not isinstance(o, dict) or o.get("type") not in BUILDING_TYPES:
             continue
-        ow = f"{where}: city object {oid!r}"
+        ow = f"city object {oid!r}"
         geoms = o.get("geometry") or []
         if not isinstance(geoms, list):
-            raise InputError(f"{ow}: 'geometry' must be a list")
+            raise file_error(where, f"{ow}: 'geometry' must be a list")
         if o.get("type") == "Building":
             report.read += 1
         geoms = [g for g in geoms if isinstance(g, dict) and g.get("type") != "GeometryInstance"
@@ -127,20 +127,20 @@ def read(path, crs: str | None = None, pad: float = B.DEFAULT_PAD_M, headroom: f
             continue
         g = max(geoms, key=_lod_key)
         polys, idx = [], []
-        for s in _surfaces(g, ow):
+        for s in _surfaces(g, where, ow):
             if not isinstance(s, list) or not s:
-                raise InputError(f"{ow}: a surface must be a list of rings")
+                raise file_error(where, f"{ow}: a surface must be a list of rings")
             try:  # integers only: int64 would cut 1.5 to vertex 1
                 if any(isinstance(v, bool) or not isinstance(v, (int, np.integer))
                        for r in s for v in (r if isinstance(r, list) else [r])):
                     raise TypeError
                 rings = [np.asarray(r, dtype=np.int64).reshape(-1) for r in s]
             except (TypeError, ValueError, OverflowError):
-                raise InputError(f"{ow}: rings must be lists of vertex indices (integers)") from None
+                raise file_error(where, f"{ow}: rings must be lists of vertex indices (integers)") from None
             for r in rings:
                 bad = r[(r < 0) | (r >= len(V))]
                 if bad.size:
-                    raise InputError(f"{ow}: vertex index {int(bad[0])} out of range (file has {len(V)})")
+                    raise file_error(where, f"{ow}: vertex index {int(bad[0])} out of range (file has {len(V)})")
                 idx.append(r)
             if len(rings[0]) < 3:
                 continue
@@ -161,12 +161,12 @@ def read(path, crs: str | None = None, pad: float = B.DEFAULT_PAD_M, headroom: f
         owner = oid if o.get("type") == "Building" else ((o.get("parents") or [oid])[0])
         found.append((owner, shapely.union_all(polys), float(z.min()), float(z.max()), o.get("type")))
     if not found:
-        raise InputError(f"{where}: no Building or BuildingPart with geometry found")
+        raise file_error(where, "no Building or BuildingPart with geometry found")
 
     src_crs = _crs_of(d, crs)
     hcrs = B.horizontal_crs(src_crs, where) if src_crs else None
     if hcrs is not None and hcrs.is_geographic:
-        raise InputError(f"{where}: CRS {src_crs} is geographic; CityJSON buildings need a projected CRS")
+        raise file_error(where, f"CRS {src_crs} is geographic; CityJSON buildings need a projected CRS")
     report.crs = src_crs
     bmin = np.min([f[1].bounds[:2] for f in found], axis=0)
     bmax = np.max([f[1].bounds[2:] for f in found], axis=0)

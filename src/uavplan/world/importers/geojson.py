@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, file_error
 from . import _build as B
 from ..._io import read_json
 
@@ -92,18 +92,18 @@ def _legacy_crs(d) -> str | None:
 def geojson_features(d, where: str) -> list:
     """The features of a GeoJSON object (a FeatureCollection, a Feature or a bare polygon)."""
     if not isinstance(d, dict) or "type" not in d:
-        raise InputError(f"{where}: not a GeoJSON object (no 'type')")
+        raise file_error(where, "not a GeoJSON object (no 'type')")
     t = d["type"]
     if t == "FeatureCollection":
         feats = d.get("features")
         if not isinstance(feats, list):
-            raise InputError(f"{where}: 'features' must be a list")
+            raise file_error(where, "'features' must be a list")
         return feats
     if t == "Feature":
         return [d]
     if t in ("Polygon", "MultiPolygon", "GeometryCollection"):
         return [{"type": "Feature", "properties": {}, "geometry": d}]
-    raise InputError(f"{where}: GeoJSON type {t!r} holds no building footprints")
+    raise file_error(where, f"GeoJSON type {t!r} holds no building footprints")
 
 
 HEIGHT_POLICIES = ("default", "conservative")
@@ -146,10 +146,10 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
             props, geom = f
         else:
             if not isinstance(f, dict) or f.get("type") != "Feature":
-                raise InputError(f"{where}: feature {i} is not a GeoJSON Feature")
+                raise file_error(where, f"feature {i} is not a GeoJSON Feature")
             props = f.get("properties") or {}
             if not isinstance(props, dict):
-                raise InputError(f"{where}: feature {i}: 'properties' must be an object")
+                raise file_error(where, f"feature {i}: 'properties' must be an object")
             g = f.get("geometry")
             if g is None:
                 report.read += 1
@@ -160,9 +160,9 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
                     warnings.simplefilter("ignore", RuntimeWarning)
                     geom = shape(g)
             except Exception as e:  # shapely raises several types for bad coordinates
-                raise InputError(f"{where}: feature {i}: malformed geometry ({e})") from None
+                raise file_error(where, f"feature {i}: malformed geometry ({e})") from None
         if geom is not None and not np.all(np.isfinite(shapely.get_coordinates(geom))):
-            raise InputError(f"{where}: feature {i}: a coordinate is not a finite number (NaN or infinity)")
+            raise file_error(where, f"feature {i}: a coordinate is not a finite number (NaN or infinity)")
         if building_only and props.get("building") in (None, "no"):
             continue
         report.read += 1
@@ -181,14 +181,14 @@ def build_from_features(feats, where: str, fmt: str, crs: str, storey_m: float, 
             unusable.append((i, next(f"{k} {props[k]!r:.20}" for k in HEIGHT_TAGS if props.get(k) is not None)))
         found.append((geom, zmin, zmax, src, fixed))
     if not found:
-        raise InputError(f"{where}: no building footprints found (read {report.read}, "
+        raise file_error(where, f"no building footprints found (read {report.read}, "
                          f"skipped {dict(report.skipped)})")
     hcrs = B.horizontal_crs(crs, where)
     report.crs = crs
     bmin = np.min([f[0].bounds[:2] for f in found], axis=0)
     bmax = np.max([f[0].bounds[2:] for f in found], axis=0)
     if hcrs.is_geographic and (np.any(np.abs(bmin) > [180, 90]) or np.any(np.abs(bmax) > [180, 90])):
-        raise InputError(f"{where}: coordinates are not longitude/latitude (CRS {crs}); "
+        raise file_error(where, f"coordinates are not longitude/latitude (CRS {crs}); "
                          f"name the projected CRS with --crs EPSG:NNNN")
     mapper = B.FrameMapper(hcrs, bmin, bmax, pad, where)
     if height_policy not in HEIGHT_POLICIES:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import file_error
 from ..io import load_world
 from ..model import Box, World
 from ._build import ImportReport
@@ -59,11 +59,11 @@ def voxels_to_boxes(occ: np.ndarray) -> np.ndarray:
 def read(path, **_ignored):
     where = str(path)
     if not where.lower().endswith(".3dmap"):
-        raise InputError(f"{where}: the movingai importer reads .3dmap files")
+        raise file_error(where, "the movingai importer reads .3dmap files")
     vw = load_world(path)
     v = vw.voxels
     if v is None:
-        raise InputError(f"{where}: no voxel grid in this map")
+        raise file_error(where, "no voxel grid in this map")
     cells = voxels_to_boxes(v.occ)
     boxes = np.tile(v.origin, 2)[None, :] + v.res * cells  # cell units -> metres (x0 y0 z0 x1 y1 z1)
     report = ImportReport("movingai", where)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from ...errors import InputError
+from ...errors import InputError, file_error
 from . import _build as B
 from .geojson import DEFAULT_HEIGHT_M, STOREY_M, build_from_features
 
@@ -25,7 +25,7 @@ def read(path, storey_m: float = STOREY_M, default_height_m: float = DEFAULT_HEI
     where = str(path)
     p = Path(path)
     if not p.is_file():
-        raise InputError(f"{where}: no such file")
+        raise file_error(where, "no such file")
     try:
         import pyrosm
     except ImportError:
@@ -34,7 +34,7 @@ def read(path, storey_m: float = STOREY_M, default_height_m: float = DEFAULT_HEI
         lon0, lat0, lon1, lat1 = (float(v) for v in bounding_box)
         if not (-180 <= lon0 < lon1 <= 180 and -90 <= lat0 < lat1 <= 90):
             # pyrosm's own answer to a window off the map is a parse error: said as a bad file
-            raise InputError(f"{where}: the bounding box must be LON0,LAT0,LON1,LAT1 in degrees with "
+            raise file_error(where, "the bounding box must be LON0,LAT0,LON1,LAT1 in degrees with "
                              f"lon0 < lon1 in [-180, 180] and lat0 < lat1 in [-90, 90], got {list(bounding_box)}")
     try:
         with warnings.catch_warnings():
@@ -47,9 +47,9 @@ def read(path, storey_m: float = STOREY_M, default_height_m: float = DEFAULT_HEI
                 osm = pyrosm.OSM(str(p))
             gdf = osm.get_buildings()
     except Exception as e:  # pyrosm raises plain exceptions (and OSError) for bad files
-        raise InputError(f"{where}: cannot read as OSM PBF ({type(e).__name__}: {e})") from None
+        raise file_error(where, f"cannot read as OSM PBF ({type(e).__name__}: {e})") from None
     if gdf is None or len(gdf) == 0:
-        raise InputError(f"{where}: no buildings in this OSM file" + (f" within the bounding box {list(bounding_box)}"
+        raise file_error(where, "no buildings in this OSM file" + (f" within the bounding box {list(bounding_box)}"
                                                                        if bounding_box else ""))
     cols = [c for c in TAGS if c in gdf.columns]
     feats = []
