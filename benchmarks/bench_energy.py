@@ -98,6 +98,19 @@ def evaluate(path, vehicle, wind, basis, world):
     return m["energy_wh"], length, float(np.median(ts)), basis, len(traj.t)
 
 
+def route_energy_s(path, vehicle, wind, world, repeat=3) -> float:
+    """The whole ``route_energy`` call (the trajectory built as ``uavplan fly`` builds it,
+    then its energy): what a planner pays to use the flown energy as a cost.  Median of
+    ``repeat`` calls after a first one (kernels loaded)."""
+    en.route_energy(path, vehicle, wind, world=world)
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        en.route_energy(path, vehicle, wind, world=world)
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
 #: options of the energy search (set from the command line in main())
 ENERGY_OPTIONS: dict = {}
 #: energy searches that found no route (said in the report, never dropped silently)
@@ -214,8 +227,9 @@ def main():
                 if basis == "trajectory":  # how much more flying costs than the planner's cruise model
                     fc = (Es / flown_over_cruise["cruise"][0], Ex / flown_over_cruise["cruise"][1],
                           corners(short), corners(re_.search_path))
+                t_route = route_energy_s(eopt, veh, wind, w) if basis == "trajectory" else None
                 rows.append(dict(kind=kind, seed=seed, cond=name, Es=Es, Ee=Ee, Ls=Ls, Le=Le, Ex=Ex, Lx=Lx, fc=fc,
-                                 chosen=chosen, t_energy=[ts_s, ts_e],
+                                 chosen=chosen, t_energy=[ts_s, ts_e], t_route=t_route,
                                  samples=n, basis=basis, t_search_len=rs.metrics["time_s"],
                                  t_search_energy=re_.metrics["time_s"], call=re_.call_s,
                                  cached=bool(re_.extra.get("energy_choice", {}).get("shortest_cached"))))
@@ -292,8 +306,12 @@ def report_basis(rows):
     ns = [r["samples"] for r in rows]
     ts_len = [r["t_search_len"] for r in rows]
     ts_en = [r["t_search_energy"] for r in rows]
-    lines += ["", f"Energy of a route along its trajectory: {fmt(te, 1e3)} ms "
-              f"({fmt(ns, 1, 0)} samples); A* search time, shortest: {fmt(ts_len, 1e3, 1)} ms, "
+    tr = [r["t_route"] for r in rows if r.get("t_route") is not None]
+    lines += ["", f"Energy of a route along its trajectory, the integral over a trajectory already built: "
+              f"{fmt(te, 1e3)} ms ({fmt(ns, 1, 0)} samples)"
+              + (f"; the whole `route_energy` call (the trajectory built as `fly` builds it, then its energy; "
+                 f"energy routes): {fmt(tr, 1e3)} ms" if tr else "")
+              + "; A* search time, shortest: {fmt(ts_len, 1e3, 1)} ms, "
               f"energy: {fmt(ts_en, 1e3, 1)} ms (same run)."]
     for label, sel in (("first energy plan of a world (its shortest search run)", [r for r in rows if not r["cached"]]),
                        ("later energy plans (the shortest search remembered)", [r for r in rows if r["cached"]])):
@@ -316,8 +334,12 @@ def report_basis(rows):
         lines.append(f"- 5 m/s wind at 10 m: median saving {100 * sav['median']:.1f} % (goal >= 10 %) for a median "
                      f"{100 * lenx['median']:.1f} % more length (goal <= 5 %): "
                      f"{'MET' if sav['median'] >= 0.10 and lenx['median'] <= 0.05 else 'NOT MET'}.")
-    lines += [f"- Energy along the trajectory in <= 2 ms (median): {1e3 * tmed:.3f} ms, "
-              f"{'MET' if tmed <= 2e-3 else 'NOT MET'}."]
+    lines += [f"- Energy along the trajectory in <= 2 ms (median), the integral over a built trajectory: "
+              f"{1e3 * tmed:.3f} ms, {'MET' if tmed <= 2e-3 else 'NOT MET'}."]
+    if tr:
+        rmed = spread(tr)["median"]
+        lines += [f"- The same with the trajectory built (`route_energy`, what a planning cost pays): "
+                  f"{1e3 * rmed:.2f} ms, {'MET' if rmed <= 2e-3 else 'NOT MET'}."]
     return lines
 
 

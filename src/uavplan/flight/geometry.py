@@ -117,49 +117,47 @@ def densify(world, path, spacing: float = 0.25, max_turn_deg: float = 30.0,
     c = P[2:] - P[:-2]
     n = np.linalg.norm(c, axis=1)
     tang[1:-1] = c / np.maximum(n, 1e-300)[:, None]
-    pieces = [P[:1]]
-    cand_idx, cand_pts = [], []
-    for i in range(len(L)):
-        t0 = tang[i] if gentle[i] else U[i]
-        t1 = tang[i + 1] if gentle[i + 1] else U[i]
-        k = int(math.ceil(L[i] / spacing))
-        if (not gentle[i] and not gentle[i + 1]) or k < 2:
-            cand_idx.append(None)
-            continue
-        u = np.linspace(0.0, 1.0, k + 1)[1:-1, None]
-        h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
-        h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
-        q = h00 * P[i] + h10 * (L[i] * t0) + h01 * P[i + 1] + h11 * (L[i] * t1)
-        # distance of the samples from the chord
-        w = np.clip((q - P[i]) @ U[i] / L[i], 0.0, 1.0)
-        off = np.linalg.norm(q - (P[i] + w[:, None] * d[i]), axis=1).max()
-        if off > max_offset_m:
-            cand_idx.append(None)
-            continue
-        cand_idx.append(len(cand_pts))
-        cand_pts.append(q)
-    ok = [True] * len(cand_pts)
-    if world is not None and cand_pts:
-        # one batched exact check of every rounded span's chords
-        a, b, owner = [], [], []
-        for i, j in enumerate(cand_idx):
-            if j is None:
-                continue
-            chain = np.vstack((P[i], cand_pts[j], P[i + 1]))
-            a.append(chain[:-1])
-            b.append(chain[1:])
-            owner.append(np.full(len(chain) - 1, j))
-        free = world.segments_free(np.vstack(a), np.vstack(b))
-        owner = np.concatenate(owner)
-        bad = np.unique(owner[~free])
-        for j in bad:
-            ok[j] = False
+    # every span at once: spans between two sharp vertices, or too short for a sample,
+    # stay chords; the others get k - 1 samples of their Hermite cubic (k = ceil(L / spacing))
+    k = np.ceil(L / spacing).astype(np.int64)
+    cand = (gentle[:-1] | gentle[1:]) & (k >= 2)
+    t0 = np.where(gentle[:-1, None], tang[:-1], U)
+    t1 = np.where(gentle[1:, None], tang[1:], U)
+    spans = np.nonzero(cand)[0]
+    n_in = k[spans] - 1  # samples inside each candidate span
+    span = np.repeat(spans, n_in)  # the span of each sample
+    first = np.cumsum(n_in) - n_in  # where each candidate span's samples start
+    j = np.arange(span.size) - np.repeat(first, n_in) + 1  # 1 .. k - 1 within the span
+    u = (j * (1.0 / k[span]))[:, None]  # np.linspace(0, 1, k + 1)[1:-1]: the same values
+    h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
+    h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
+    Ls = L[span, None]
+    q = h00 * P[span] + h10 * (Ls * t0[span]) + h01 * P[span + 1] + h11 * (Ls * t1[span])
+    # distance of the samples from the chord: a span straying more than max_offset_m stays a chord
+    w = np.clip(np.einsum("ij,ij->i", q - P[span], U[span]) / L[span], 0.0, 1.0)
+    off = np.linalg.norm(q - (P[span] + w[:, None] * d[span]), axis=1)
+    ok = np.maximum.reduceat(off, first) <= max_offset_m if spans.size else np.zeros(0, bool)
+    if world is not None and spans.size and ok.any():
+        # one batched exact check of every rounded span's chords: per span P[i] -> q_1 ..
+        # q_{k-1} -> P[i + 1]
+        good = np.repeat(ok, n_in)
+        qs, owner = q[good], span[good]
+        firsts = np.r_[True, owner[1:] != owner[:-1]]  # the first sample of its span
+        lasts = np.r_[owner[1:] != owner[:-1], True]  # the last
+        prev = np.roll(qs, 1, axis=0)
+        prev[firsts] = P[owner[firsts]]
+        free = world.segments_free(np.vstack((prev, qs[lasts])), np.vstack((qs, P[owner[lasts] + 1])))
+        bad = np.unique(np.concatenate((owner, owner[lasts]))[~free])
+        ok &= ~np.isin(spans, bad)
         info.not_free = int(len(bad))
-    for i, j in enumerate(cand_idx):
-        if j is not None and ok[j]:
-            pieces.append(cand_pts[j])
-            info.rounded += 1
-        else:
-            info.kept += 1
-        pieces.append(P[i + 1:i + 2])
-    return np.vstack(pieces), info
+    cnt = np.zeros(len(L), np.int64)  # samples kept after each vertex
+    cnt[spans[ok]] = n_in[ok]
+    info.rounded = int(np.count_nonzero(ok))
+    info.kept = len(L) - info.rounded
+    # the path: every vertex, and after vertex i the samples of span i where it is rounded
+    at = np.arange(len(P)) + np.r_[0, np.cumsum(cnt)]  # each vertex's place in the result
+    out = np.empty((len(P) + int(cnt.sum()), 3))
+    out[at] = P
+    keep = np.repeat(ok, n_in)
+    out[at[span[keep]] + j[keep]] = q[keep]
+    return out, info
