@@ -382,12 +382,21 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
         return tr
     S = _Geometry(P).S
     dips = []
+    h = max(_GRID_M, float(S[-1]) / _MAX_NODES)
     for attempt in range(len(_ROUND_DIPS) + 1):
         curve = _rounding.RoundedCurve(P, S, float(round_m), dips=dips)
-        h = max(_GRID_M, float(S[-1]) / _MAX_NODES)
         sigma = curve.grid(h)
-        tr = _parametrize(_Geometry(curve.at(sigma), sigma), curve, veh, dt, speed_cap,
-                          kinks=curve.kinks(sigma, h))
+        pts = curve.at(sigma)
+        if free is not None and attempt < len(_ROUND_DIPS):
+            # the curve itself, chord by chord on its own grid (about 0.2 m): where it enters an
+            # obstacle the samples would too, and that stretch is reduced before any time is
+            # parametrised (the samples' chords are still checked below: they are longer)
+            near = _blocked(free, pts)
+            if near.size:
+                dips.extend((lo, hi, _ROUND_DIPS[attempt]) for lo, hi in
+                            _stretches(sigma[near], sigma[near + 1], float(round_m)))
+                continue
+        tr = _parametrize(_Geometry(pts, sigma), curve, veh, dt, speed_cap, kinks=curve.kinks(sigma, h))
         tr.info["round_m"] = float(round_m)
         if free is None:
             return tr
