@@ -311,7 +311,7 @@ def report_basis(rows):
               f"{fmt(te, 1e3)} ms ({fmt(ns, 1, 0)} samples)"
               + (f"; the whole `route_energy` call (the trajectory built as `fly` builds it, then its energy; "
                  f"energy routes): {fmt(tr, 1e3)} ms" if tr else "")
-              + "; A* search time, shortest: {fmt(ts_len, 1e3, 1)} ms, "
+              + f"; A* search time, shortest: {fmt(ts_len, 1e3, 1)} ms, "
               f"energy: {fmt(ts_en, 1e3, 1)} ms (same run)."]
     for label, sel in (("first energy plan of a world (its shortest search run)", [r for r in rows if not r["cached"]]),
                        ("later energy plans (the shortest search remembered)", [r for r in rows if r["cached"]])):
