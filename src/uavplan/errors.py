@@ -40,8 +40,8 @@ def file_error(source, message: str) -> InputError:
 
 class PointError(InputError):
     """A named point (``name``: "start", "goal", "via 2", ...) that cannot be flown from or
-    to; ``reason``: "obstacle" (inside one), "clearance" (within the clearance of one) or
-    "bounds" (outside the world)."""
+    to; ``reason``: "obstacle" (inside one), "clearance" (within the clearance of one),
+    "no-fly" (inside a no-fly zone) or "bounds" (outside the world)."""
 
     def __init__(self, message: str, *, name: str = "", reason: str = ""):
         super().__init__(message)
