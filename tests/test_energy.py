@@ -365,3 +365,30 @@ def test_fly_cli_wind_energy_and_png(tmp_path):
     assert out["5@45"] > out["0"]  # the route runs north-east: a headwind
     d = json.loads((tmp_path / "t.json").read_text())
     assert d["metrics"]["energy_wh"] == pytest.approx(out["5@45"], abs=0.01) and d["wind"]["speed_ms"] == 5.0
+
+
+@pytest.mark.parametrize("wind", [None, "5@0,0.3", "6@135"])
+def test_route_energy_is_the_integral_of_the_flown_trajectory(wind):
+    """route_energy takes fly's energy figures instead of integrating twice: they must be
+    exactly the trapezoidal integral of the power at the samples of the trajectory fly
+    flies, written out here apart from both."""
+    import uavplan
+    from uavplan.flight.energy import model_for, route_energy
+    from uavplan.world.city import random_city
+
+    w = random_city(7, size=(200, 200, 60), start=(10, 10, 5), goal=(190, 180, 20), lot_m=40.0, fill=0.5,
+                    side_m=(10.0, 25.0), height_m=(10.0, 40.0))
+    r = uavplan.plan(w, method="drrt_plus", seed=3)
+    assert r.success
+    veh = load_vehicle("matrice100")
+    got = route_energy(r.smoothed_path, veh, wind, w)
+    tr = uavplan.fly(r.smoothed_path, veh, wind=wind, world=w).trajectory
+    wv = np.zeros_like(tr.p) if wind is None else parse_wind(wind).at(tr.p)
+    va = tr.v - wv
+    p = model_for(veh).power(np.hypot(va[:, 0], va[:, 1]), va[:, 2], veh.total_mass_kg)
+    e_wh = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(tr.t))) / 3600.0
+    assert got["energy_basis"] == "trajectory"
+    assert got["flight_time_s"] == tr.duration
+    assert got["energy_wh"] == pytest.approx(e_wh, rel=1e-12)
+    assert got["peak_power_w"] == pytest.approx(float(p.max()), rel=1e-12)
+    assert got["battery_used_fraction"] == pytest.approx(e_wh / veh.battery_wh, rel=1e-12)

@@ -280,6 +280,10 @@ def cruise(vehicle, wind, dirs, points):
 # ---------------------------------------------------------------------------- energy
 
 
+#: the keys of :func:`energy_metrics`
+ENERGY_METRICS = ("energy_wh", "energy_wh_per_km", "peak_power_w", "battery_used_fraction")
+
+
 def energy_metrics(energy_j: float, length_m: float, peak_w: float, vehicle) -> dict:
     """The SPEC section 7 energy metrics from an energy (J), a ground length and a peak power."""
     wh = energy_j / 3600.0
@@ -456,8 +460,10 @@ def route_energy(path, vehicle=None, wind=None, world=None) -> dict:
     f = fly(np.asarray(path, float), vehicle, wind=None if wind.is_calm else wind, world=world)
     if not f.success:
         raise InputError(f.message)
-    return {**trajectory_energy(f.trajectory, vehicle, wind), "flight_time_s": float(f.trajectory.duration),
-            "energy_basis": "trajectory"}
+    # fly's metrics hook (registered below) integrated the power along this trajectory in
+    # this wind already: taken, not computed twice
+    energy = {k: f.metrics[k] for k in ENERGY_METRICS}
+    return {**energy, "flight_time_s": float(f.trajectory.duration), "energy_basis": "trajectory"}
 
 
 def flight_trajectory(path, vehicle=None, wind=None, dt: float = 0.1):
