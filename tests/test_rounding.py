@@ -51,6 +51,39 @@ def test_the_curve_is_the_convolution_and_passes_through_its_corners():
     assert np.abs(cut.at(cut.starts) - P[cut.bounds]).max() < 1e-9
 
 
+@pytest.mark.parametrize("split_deg", [180.0, 60.0, 20.0])
+def test_the_grid_is_fine_where_the_curve_bends_and_exact_along_its_straight_chords(split_deg):
+    """The curve's grid keeps only the two ends of a stretch whose window sees one straight
+    segment: between any two consecutive grid points farther apart than the spacing, the
+    convolution written here (no code shared) lies on their chord; everywhere else they are
+    at most the spacing apart, and every piece bound is a grid point."""
+    rng = np.random.default_rng(11)
+    legs = rng.uniform(0.5, 60.0, 14) * np.array([1.0, 0.3] * 7)  # long legs and short ones
+    ang = np.cumsum(rng.uniform(-1.2, 1.2, 14))
+    P = np.vstack(([0.0, 0, 10], np.cumsum(np.stack([legs * np.cos(ang), legs * np.sin(ang),
+                                                      rng.uniform(-2, 2, 14)], axis=1), axis=0) + [0, 0, 10]))
+    S = _arc_lengths(P)
+    c = RoundedCurve(P, S, 2.0, split_deg=split_deg)
+    h = 0.2
+    x = c.grid(h)
+    assert x[0] == 0.0 and x[-1] == S[-1] and np.all(np.diff(x) > 0)
+    assert np.all(np.isin(c.starts, x))
+    gaps = np.nonzero(np.diff(x) > h * (1 + 1e-9))[0]
+    assert gaps.size > 0  # the long legs have straight middles
+    pts = c.at(x)
+    for k in gaps:
+        a, b = pts[k], pts[k + 1]
+        for y in np.linspace(x[k], x[k + 1], 7)[1:-1]:
+            # one piece: the convolution written here; several: the kernel itself (the
+            # reference has no pieces), which the first test checks against it
+            q = _convolved(P, S, 2.0, y) if len(c.win) == 1 else c.at(np.array([y]))[0]
+            t = np.dot(q - a, b - a) / np.dot(b - a, b - a)
+            assert 0.0 < t < 1.0
+            assert np.linalg.norm(q - (a + t * (b - a))) < 1e-6
+        # and no vertex of the polyline lies inside the gap: one straight segment spans it
+        assert not np.any((S > x[k]) & (S < x[k + 1]))
+
+
 def test_a_single_kink_is_cut_by_a_third_of_the_window_times_its_half_angle_sine():
     theta = np.radians(20.0)
     P = np.array([[0.0, 0, 10], [50, 0, 10], [50 + 50 * np.cos(theta), 50 * np.sin(theta), 10]])

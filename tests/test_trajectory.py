@@ -133,6 +133,53 @@ def test_right_angle_corner_slows_to_a_stop_and_keeps_the_corner():
     assert tr.metrics["max_speed_ms"] == pytest.approx(10.0, rel=0.01)
 
 
+def test_node_grid_is_fine_near_every_vertex_and_coarse_only_along_long_straight_middles():
+    from uavplan.flight._nodes import grid
+
+    S = np.array([0.0, 3.0, 103.0, 110.0, 400.0])
+    L = np.diff(S)
+    extra = np.array([50.0, 50.05, 250.0])
+    h, near, coarse, long = 0.2, 2.0, 2.0, 45.0
+    s, seg, vertex = grid(S, L, h, extra, near, coarse, long)
+    assert np.all(np.diff(s) > 0) and s[0] == 0.0 and s[-1] == S[-1]
+    assert np.all(np.isin(S, s)) and np.all(np.isin(extra, s))
+    assert np.array_equal(vertex, np.isin(s, S))
+    assert np.all(S[seg] <= s) and np.all(s <= S[seg + 1])
+    gap = np.diff(s)
+    mid = 0.5 * (s[1:] + s[:-1])
+    d_vertex = np.abs(mid[:, None] - S[None]).min(axis=1)
+    assert gap[d_vertex < near - 1.5 * h].max() <= 1.5 * h + 1e-9  # fine within `near` of a vertex
+    assert gap.max() <= 1.5 * coarse + 1e-9
+    assert gap.max() > 1.5 * h  # ... and coarse between on the long segments
+    fine, _, _ = grid(S, L, h, extra)  # no coarse spacing: the uniform grid
+    assert np.diff(fine).max() <= 1.5 * h + 1e-9
+    assert len(s) < 0.2 * len(fine)
+    # a segment shorter than `long` (7 m here, 103 -> 110) keeps the fine grid throughout
+    short = s[(s >= 103.0) & (s <= 110.0)]
+    assert np.diff(short).max() <= 1.5 * h + 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_coarse_nodes_on_straight_legs_fly_as_the_fine_grid_does(seed, monkeypatch):
+    """A city polyline (long legs, corners both sharp and gentle), flown as fly flies it (its
+    rounded curve) on the coarse grid and, with the coarse spacing switched off, on the fine
+    one: the limits hold on both, and the flight times agree within 1 %."""
+    from uavplan.flight import trajectory
+
+    rng = np.random.default_rng(seed)
+    legs = rng.uniform(20.0, 150.0, 6)
+    ang = np.cumsum(rng.choice([-1.6, -0.8, -0.35, 0.35, 0.8, 1.6], 6))
+    P = np.vstack(([0.0, 0, 20], np.cumsum(np.stack([legs * np.cos(ang), legs * np.sin(ang),
+                                                      rng.uniform(-10, 10, 6)], axis=1), axis=0) + [0, 0, 20]))
+    coarse = time_parametrize(P, round_m=2.0)
+    monkeypatch.setattr(trajectory, "_COARSE_M", 0.0)
+    fine = time_parametrize(P, round_m=2.0)
+    for tr in (coarse, fine):
+        assert_limits(tr, M100)
+        assert_rest_to_rest(tr, P)
+    assert coarse.duration == pytest.approx(fine.duration, rel=0.01)
+
+
 def test_dense_arc_flies_at_the_turn_speed():
     # a 30 m radius half circle sampled every ~0.16 m: lateral acceleration v^2/R within the
     # norm (the parametriser keeps 5 % for braking/accelerating: v <= sqrt(0.95 a R) = 8.44 m/s)

@@ -2,7 +2,8 @@
 evaluated along the path and what caps it there).
 
 ``grid`` lays the arc-length nodes: every vertex of the polyline, a regular spacing of
-about ``h`` (at most ``1.5 h``) within each segment and the ``extra`` arc lengths (around the slow kinks), merged in order.
+about ``h`` (at most ``1.5 h``) within each segment (on a long one only near its ends, about
+``coarse`` between) and the ``extra`` arc lengths (around the slow kinks), merged in order.
 ``node_caps`` gives each node its speed cap (horizontal speed, climb and descent from the
 direction of its segment, both segments' at a vertex; the turn ``v^2 kappa`` within a share
 of the acceleration norm; the kink caps at their vertices) and its curvature ``kappa``
@@ -19,36 +20,70 @@ from numba import njit
 
 
 @njit(cache=True)
-def grid(S, L, h, extra):
+def _intervals(L, h, near, coarse, long, alone):
+    """Intervals of a segment of length ``L``: of at most ``1.5 h`` (a short segment: one;
+    ``alone``: at least two), or, where the segment is longer than ``long`` and ``2 near +
+    coarse``, of that size within ``near`` of either end and of at most ``1.5 coarse``
+    between."""
+    if coarse > h and L > long and L > 2.0 * near + coarse:
+        kn = max(int(np.ceil(near / h - 0.5)), 1)
+        return kn, max(int(np.ceil((L - 2.0 * near) / coarse - 0.5)), 1), kn
+    k = max(int(np.ceil(L / h - 0.5)), 1)
+    if alone and k < 2:
+        k = 2  # at least two intervals: rest, move, rest
+    return k, 0, 0
+
+
+@njit(cache=True)
+def grid(S, L, h, extra, near=0.0, coarse=0.0, long=0.0):
     """(s, seg, vertex): node arc lengths, the segment each node's interval lies on, and
-    whether the node is a vertex.  ``extra``: sorted arc lengths within [0, S[-1]]."""
+    whether the node is a vertex.  ``extra``: sorted arc lengths within [0, S[-1]].
+    ``coarse`` > ``h``: a segment longer than ``long`` and ``2 near + coarse`` has its nodes
+    ``h`` apart only within ``near`` of its ends (where a curvature window or a kink at a
+    vertex reaches) and about ``coarse`` apart between (along a straight segment long enough
+    to reach its cruise the profile, linear in ``v^2`` between nodes, needs no finer grid;
+    a shorter one may peak anywhere, and the peak's plateau needs the fine grid)."""
     m = L.shape[0]
-    k = np.empty(m, np.int64)
+    ka = np.empty(m, np.int64)
+    kb = np.empty(m, np.int64)
+    kc = np.empty(m, np.int64)
     total = 0
     for j in range(m):
-        kj = int(np.ceil(L[j] / h - 0.5))  # intervals of at most 1.5 h (a short segment: one)
-        if kj < 1:
-            kj = 1
-        if m == 1 and kj < 2:
-            kj = 2  # at least two intervals: rest, move, rest
-        k[j] = kj
-        total += kj
+        ka[j], kb[j], kc[j] = _intervals(L[j], h, near, coarse, long, m == 1)
+        total += ka[j] + kb[j] + kc[j]
+    x_all = np.empty(total)
+    q = 0
+    for j in range(m):
+        if kb[j] == 0:
+            for i in range(ka[j]):
+                x_all[q] = S[j] + (i / ka[j]) * L[j]
+                q += 1
+        else:
+            for i in range(ka[j]):
+                x_all[q] = S[j] + (i / ka[j]) * near
+                q += 1
+            a, b = S[j] + near, S[j + 1] - near
+            for i in range(kb[j]):
+                x_all[q] = a + (i / kb[j]) * (b - a)
+                q += 1
+            for i in range(kc[j]):
+                x_all[q] = b + (i / kc[j]) * near
+                q += 1
     ne = extra.shape[0]
     cap_n = total + 1 + ne
     s = np.empty(cap_n)
     n = 0
     e = 0
-    for j in range(m):
-        for i in range(k[j]):
-            x = S[j] + (i / k[j]) * L[j]
-            while e < ne and extra[e] < x:
-                if n == 0 or extra[e] > s[n - 1]:
-                    s[n] = extra[e]
-                    n += 1
-                e += 1
-            if n == 0 or x > s[n - 1]:
-                s[n] = x
+    for q in range(total):
+        x = x_all[q]
+        while e < ne and extra[e] < x:
+            if n == 0 or extra[e] > s[n - 1]:
+                s[n] = extra[e]
                 n += 1
+            e += 1
+        if n == 0 or x > s[n - 1]:
+            s[n] = x
+            n += 1
     while e < ne:
         if extra[e] > s[n - 1] and extra[e] < S[m]:
             s[n] = extra[e]

@@ -106,6 +106,9 @@ def lower_where_exceeded(f, s, v, t, acc, r, order, tau0, dt, window, tol, step,
             fac = 0.3  # stretches found at the old speeds are wide
         i0 = np.searchsorted(s, lo, side="left")
         i1 = np.searchsorted(s, hi, side="right")
+        if i1 <= i0:  # a stretch between two nodes (a coarse grid): both nodes around it
+            i0 = max(i1 - 1, 0)
+            i1 = min(i0 + 2, s.shape[0])
         for i in range(i0, i1):
             if fac < f[i]:
                 f[i] = fac

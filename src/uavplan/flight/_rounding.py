@@ -163,6 +163,13 @@ def rounded_points(sig, pts, off, starts, wq, sq):
     return out
 
 
+def _sorted_union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of two sorted arrays (a stable sort of two sorted runs is
+    a merge: linear)."""
+    x = np.sort(np.concatenate((a, b)), kind="stable")
+    return x[np.concatenate(([True], x[1:] > x[:-1]))]
+
+
 #: a stretch flown with a smaller window reaches it over this many metres on each side (a C2
 #: quintic step), so that the curve stays C2 through the change
 RAMP_M = 5.0
@@ -215,26 +222,43 @@ class RoundedCurve:
         return np.clip(k, 0, len(self.win) - 1)
 
     def grid(self, h: float) -> np.ndarray:
-        """Arc lengths about ``h`` apart (at most ``h``) within each piece, both bounds of
-        every piece included (the corners stay vertices), and the polyline's vertices where
-        the window is too small for that spacing to see (they may be kinks there)."""
-        parts = []
+        """Arc lengths at most ``h`` apart where the curve bends (within the window of an
+        interior vertex of its piece), only the two ends of each stretch between (there the
+        window sees one straight segment, and the curve is that segment), both bounds of every
+        piece, and the polyline's vertices where the window is too small for that spacing to
+        see (they may be kinks there)."""
+        los, his = [], []
         for k in range(len(self.win)):
+            w = float(self.win[k])
+            inner = self.S[self.bounds[k] + 1:self.bounds[k + 1]]
+            if w <= 0.0 or inner.size == 0:
+                continue  # the piece is its polyline: its vertices (below) are all there is
             a, b = self.starts[k], self.starts[k + 1]
-            n = max(int(math.ceil((b - a) / h)), 1)
-            parts.append(a + (b - a) * np.arange(n) / n)
-        parts.append([self.length])
-        x = np.concatenate(parts)
+            # one window for the piece: both ends of the vertices' zones rise with the
+            # vertices, and the zones merge where one starts before the last ends
+            lo, hi = np.maximum(inner - w, a), np.minimum(inner + w, b)
+            gap = lo[1:] > hi[:-1]
+            los.append(lo[np.concatenate(([True], gap))])
+            his.append(hi[np.concatenate((gap, [True]))])
+        x = self.starts
+        if los:
+            lo, hi = np.concatenate(los), np.concatenate(his)
+            n = np.maximum(np.ceil((hi - lo) / h).astype(np.int64), 1)
+            zone = np.repeat(np.arange(len(n)), n + 1)
+            j = np.arange(zone.size) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+            pts = lo[zone] + (hi - lo)[zone] * (j / n[zone])
+            pts[np.cumsum(n + 1) - 1] = hi  # each zone's end exact: no near-duplicate of it
+            x = _sorted_union(x, pts)
         if self.dips or np.any(self.win == 0.0):
-            v = self.S[self.window_at(self.S) < 2.0 * h]
-            x = np.union1d(x, v)
+            x = _sorted_union(x, self.S[self.window_at(self.S) < 2.0 * h])
         return x
 
     def kinks(self, sigma: np.ndarray, h: float) -> np.ndarray:
         """Which of the arc lengths ``sigma`` (from :meth:`grid` with spacing ``h``) may be
         kinks of what is flown: the pieces' bounds, and the points where the window is too
         small for a grid of spacing ``h`` to see its rounding."""
-        return np.isin(sigma, self.starts) | (self.window_at(sigma) < 2.0 * float(h))
+        at = np.minimum(np.searchsorted(self.starts, sigma), len(self.starts) - 1)
+        return (self.starts[at] == sigma) | (self.window_at(sigma) < 2.0 * float(h))
 
 
 def warmup() -> None:

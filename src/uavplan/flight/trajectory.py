@@ -67,6 +67,7 @@ CSV_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "lat", "l
 MAX_SAMPLES = 2_000_000
 _GRID_M = 0.2  # finest arc-length grid spacing (coarser on very long paths, at most ~_MAX_NODES)
 _MAX_NODES = 12000
+_COARSE_M = 2.0  # node spacing along the straight middle of a long segment (module doc step 1)
 _TIGHTEN_ROUNDS = 16
 _TURN_SHARE = 0.95  # of the acceleration norm, for the turn's v^2 kappa (the rest: speeding up)
 _JERK_SHARE = 0.8  # of the jerk limit, for following the curve's changes at constant speed
@@ -446,10 +447,17 @@ def _parametrize(g: _Geometry, curve, veh: Vehicle, dt: float, speed_cap, kinks=
         kink[~kinks] = np.inf
     hold_dip = veh.max_accel_ms2 / veh.max_jerk_ms3 + 4.0 * dt
     extra = np.sort(np.clip(_kink_nodes(g, kink, hold_dip), 0.0, g.length))
-    s, seg, vertex = _nodes.grid(g.S, g.L, max(_GRID_M, g.length / _MAX_NODES), extra)
-    ds = np.diff(s)
-    A, J = veh.max_accel_ms2, veh.max_jerk_ms3
     span = max(2.0 * veh.max_speed_ms * dt, 1.0)  # the curvature window: the FD stencil's reach
+    h = max(_GRID_M, g.length / _MAX_NODES)
+    A, J = veh.max_accel_ms2, veh.max_jerk_ms3
+    # fine nodes within a curvature window of every vertex; coarse ones along the middle of
+    # a segment long enough for two full speed-ups (the jerk-limited S-curve from rest to top
+    # speed), where the caps are constant and the profile cannot peak.  A caller's speed_cap
+    # may vary anywhere: the fine grid throughout
+    speed_up = 0.5 * veh.max_speed_ms * (veh.max_speed_ms / A + (A / J if math.isfinite(J) else 0.0))
+    coarse = 0.0 if speed_cap is not None else max(_COARSE_M, h)
+    s, seg, vertex = _nodes.grid(g.S, g.L, h, extra, span, coarse, 2.0 * speed_up)
+    ds = np.diff(s)
     cap, kappa = _nodes.node_caps(g.S, g.U, s, seg, vertex, kink, chord, veh.max_speed_ms, veh.max_climb_ms,
                                   veh.max_descent_ms, _TURN_SHARE * A, span)
     spans = span * np.array(_FINE_SPANS)
