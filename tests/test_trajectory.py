@@ -159,24 +159,37 @@ def test_node_grid_is_fine_near_every_vertex_and_coarse_only_along_long_straight
     assert np.diff(short).max() <= 1.5 * h + 1e-9
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_coarse_nodes_on_straight_legs_fly_as_the_fine_grid_does(seed, monkeypatch):
-    """A city polyline (long legs, corners both sharp and gentle), flown as fly flies it (its
-    rounded curve) on the coarse grid and, with the coarse spacing switched off, on the fine
-    one: the limits hold on both, and the flight times agree within 1 %."""
+@pytest.mark.parametrize("seed, wind", [(0, None), (1, None), (2, None), (3, "6@200,0.3"), (4, "5@20")])
+def test_coarse_nodes_on_straight_legs_fly_as_the_fine_grid_does(seed, wind, monkeypatch):
+    """A city polyline (long legs, corners both sharp and gentle; level legs in wind, where
+    the airspeed cap is constant along a leg), flown as fly flies it (its rounded curve) on
+    the coarse grid and, with the coarse spacing switched off, on the fine one: the limits
+    (and the airspeed limit, from the samples) hold on both, and the flight times agree
+    within 1 %."""
     from uavplan.flight import trajectory
+    from uavplan.flight.fly import airspeed_cap
+    from uavplan.flight.wind import parse_wind
 
     rng = np.random.default_rng(seed)
     legs = rng.uniform(20.0, 150.0, 6)
     ang = np.cumsum(rng.choice([-1.6, -0.8, -0.35, 0.35, 0.8, 1.6], 6))
-    P = np.vstack(([0.0, 0, 20], np.cumsum(np.stack([legs * np.cos(ang), legs * np.sin(ang),
-                                                      rng.uniform(-10, 10, 6)], axis=1), axis=0) + [0, 0, 20]))
-    coarse = time_parametrize(P, round_m=2.0)
+    dz = rng.uniform(-10, 10, 6) * (wind is None)
+    P = np.vstack(([0.0, 0, 20], np.cumsum(np.stack([legs * np.cos(ang), legs * np.sin(ang), dz], axis=1),
+                                           axis=0) + [0, 0, 20]))
+    w = None if wind is None else parse_wind(wind)
+    cap = None if w is None else airspeed_cap(w, M100)
+    assert cap is None or cap.height_only
+    coarse = time_parametrize(P, round_m=2.0, speed_cap=cap)
     monkeypatch.setattr(trajectory, "_COARSE_M", 0.0)
-    fine = time_parametrize(P, round_m=2.0)
+    fine = time_parametrize(P, round_m=2.0, speed_cap=cap)
     for tr in (coarse, fine):
         assert_limits(tr, M100)
         assert_rest_to_rest(tr, P)
+        if w is not None:
+            p = np.asarray(tr.p)
+            v = (p[1:] - p[:-1]) / tr.dt
+            air = v - w.at(0.5 * (p[1:] + p[:-1]))
+            assert np.linalg.norm(air, axis=1).max() <= M100.max_airspeed_ms * (1 + TOL)
     assert coarse.duration == pytest.approx(fine.duration, rel=0.01)
 
 

@@ -35,10 +35,11 @@ def _intervals(L, h, near, coarse, long, alone):
 
 
 @njit(cache=True)
-def grid(S, L, h, extra, near=0.0, coarse=0.0, long=0.0):
+def grid(S, L, h, extra, near=0.0, coarse=0.0, long=0.0, steady=None):
     """(s, seg, vertex): node arc lengths, the segment each node's interval lies on, and
     whether the node is a vertex.  ``extra``: sorted arc lengths within [0, S[-1]].
-    ``coarse`` > ``h``: a segment longer than ``long`` and ``2 near + coarse`` has its nodes
+    ``coarse`` > ``h``: a segment (where ``steady``, per segment, is true; None: every one)
+    longer than ``long`` and ``2 near + coarse`` has its nodes
     ``h`` apart only within ``near`` of its ends (where a curvature window or a kink at a
     vertex reaches) and about ``coarse`` apart between (along a straight segment long enough
     to reach its cruise the profile, linear in ``v^2`` between nodes, needs no finer grid;
@@ -49,7 +50,8 @@ def grid(S, L, h, extra, near=0.0, coarse=0.0, long=0.0):
     kc = np.empty(m, np.int64)
     total = 0
     for j in range(m):
-        ka[j], kb[j], kc[j] = _intervals(L[j], h, near, coarse, long, m == 1)
+        c = coarse if steady is None or steady[j] else 0.0
+        ka[j], kb[j], kc[j] = _intervals(L[j], h, near, c, long, m == 1)
         total += ka[j] + kb[j] + kc[j]
     x_all = np.empty(total)
     q = 0

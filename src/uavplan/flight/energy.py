@@ -253,6 +253,7 @@ def speed_cap(vehicle, wind):
     def cap(points, tangents):
         return airspeed_cap(tangents, wind.at(np.asarray(points, float).reshape(-1, 3)), va)
 
+    cap.height_only = True  # a Wind varies with the height alone (time_parametrize's speed_cap)
     return cap
 
 

@@ -24,6 +24,7 @@ from ..world.endpoints import first_blocked_segment, segments_clear
 from .geometry import densify as densify_path
 from .trajectory import Trajectory, TrajectoryLimitError, time_parametrize
 from .vehicle import load_vehicle
+from .wind import Wind
 
 #: the rounding window of the flown curve (``time_parametrize(round_m=)``) where a world checks
 #: it: corners passed at speed with their curvature changing over a few metres
@@ -76,6 +77,18 @@ def airspeed_cap(wind, vehicle) -> Callable:
             raise InputError(f"the wind is stronger than the vehicle's airspeed ({va} m/s) along the path")
         return uw + np.sqrt(disc)
 
+    # a uavplan Wind varies with the height alone (time_parametrize's speed_cap contract)
+    cap.height_only = isinstance(wind, Wind)
+    return cap
+
+
+def _lower_of(a: Callable, b: Callable) -> Callable:
+    """The smaller of two speed caps (height-only when both are)."""
+
+    def cap(p, u):
+        return np.minimum(a(p, u), b(p, u))
+
+    cap.height_only = bool(getattr(a, "height_only", False) and getattr(b, "height_only", False))
     return cap
 
 
@@ -203,8 +216,7 @@ def fly(result_or_path, vehicle=None, *, dt: float = 0.1, wind=None, world=None,
     if P is None:
         return FlightResult(False, info["message"], None, {}, {})
     caps = [c for c in (speed_cap, airspeed_cap(wind, veh) if wind is not None else None) if c is not None]
-    cap = caps[0] if len(caps) == 1 else (
-        (lambda p, u: np.minimum(caps[0](p, u), caps[1](p, u))) if caps else None)
+    cap = caps[0] if len(caps) == 1 else (_lower_of(*caps) if caps else None)
     try:
         if aw is None or not densify:  # nothing to check a rounded curve in, or asked for the polyline
             traj = time_parametrize(P, veh, dt=dt, speed_cap=cap)

@@ -354,7 +354,10 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
 
     ``vehicle``: a :class:`Vehicle`, a built-in name, a vehicle file or ``None`` (the default).
     ``speed_cap(points (K, 3), unit_tangents (K, 3)) -> (K,)``: an extra limit on the ground
-    speed along the path (e.g. the airspeed limit in wind).
+    speed along the path (e.g. the airspeed limit in wind); one whose attribute
+    ``height_only`` is true promises that for a given direction it depends on the height
+    alone (a wind that varies with height only), so that it is constant along a level
+    straight segment.
 
     ``round_m`` = 0: the samples every ``dt`` seconds lie on the polyline.  ``round_m`` > 0:
     on its rounded curve (:mod:`._rounding`: C2 between the corners sharper than 30 deg,
@@ -453,10 +456,13 @@ def _parametrize(g: _Geometry, curve, veh: Vehicle, dt: float, speed_cap, kinks=
     # fine nodes within a curvature window of every vertex; coarse ones along the middle of
     # a segment long enough for two full speed-ups (the jerk-limited S-curve from rest to top
     # speed), where the caps are constant and the profile cannot peak.  A caller's speed_cap
-    # may vary anywhere: the fine grid throughout
+    # may vary anywhere (the fine grid throughout), unless it says that it varies with the
+    # height alone (a wind profile's airspeed cap): then it is constant along a level segment
     speed_up = 0.5 * veh.max_speed_ms * (veh.max_speed_ms / A + (A / J if math.isfinite(J) else 0.0))
-    coarse = 0.0 if speed_cap is not None else max(_COARSE_M, h)
-    s, seg, vertex = _nodes.grid(g.S, g.L, h, extra, span, coarse, 2.0 * speed_up)
+    steady = None
+    if speed_cap is not None:
+        steady = (np.abs(g.U[:, 2]) < 1e-9) & bool(getattr(speed_cap, "height_only", False))
+    s, seg, vertex = _nodes.grid(g.S, g.L, h, extra, span, max(_COARSE_M, h), 2.0 * speed_up, steady)
     ds = np.diff(s)
     cap, kappa = _nodes.node_caps(g.S, g.U, s, seg, vertex, kink, chord, veh.max_speed_ms, veh.max_climb_ms,
                                   veh.max_descent_ms, _TURN_SHARE * A, span)
