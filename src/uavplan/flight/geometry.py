@@ -84,6 +84,26 @@ def level_reversals(world, P: np.ndarray, max_level_m: float = 0.05, passes: int
     return P, moved
 
 
+class _Hermite:
+    """The Hermite cubic of each span of a polyline (vertices ``P``, chords ``d`` of lengths
+    ``L`` and directions ``U``) with end tangents ``t0``, ``t1`` per span."""
+
+    def __init__(self, P, d, L, U, t0, t1):
+        self.P, self.d, self.L, self.U, self.t0, self.t1 = P, d, L, U, t0, t1
+
+    def samples(self, span: np.ndarray, j: np.ndarray, k: np.ndarray):
+        """(points (K, 3), their distances from their chords (K,)): sample ``j`` of ``k``
+        intervals on the cubic of each ``span`` (``u = j / k``, as ``np.linspace`` gives it)."""
+        P, L, U = self.P, self.L, self.U
+        u = (j * (1.0 / k))[:, None]
+        h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
+        h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
+        Ls = L[span, None]
+        q = h00 * P[span] + h10 * (Ls * self.t0[span]) + h01 * P[span + 1] + h11 * (Ls * self.t1[span])
+        w = np.clip(np.einsum("ij,ij->i", q - P[span], U[span]) / L[span], 0.0, 1.0)
+        return q, np.linalg.norm(q - (P[span] + w[:, None] * self.d[span]), axis=1)
+
+
 def densify(world, path, spacing: float = 0.25, max_turn_deg: float = 30.0,
             max_offset_m: float = 0.25, max_level_m: float = 0.05) -> tuple[np.ndarray, DensifyInfo]:
     """``path`` (M, 3) with its centimetre-scale vertical reversals levelled
@@ -123,19 +143,19 @@ def densify(world, path, spacing: float = 0.25, max_turn_deg: float = 30.0,
     cand = (gentle[:-1] | gentle[1:]) & (k >= 2)
     t0 = np.where(gentle[:-1, None], tang[:-1], U)
     t1 = np.where(gentle[1:, None], tang[1:], U)
+    hermite = _Hermite(P, d, L, U, t0, t1)
     spans = np.nonzero(cand)[0]
+    # a span straying more than max_offset_m from its chord stays a chord: its middle sample
+    # first (a long span next to a gentle vertex of a city route strays far), and only the
+    # spans that pass that get all their samples computed (the same decision: the largest
+    # offset of a span's samples is at least its middle one's)
+    mid = k[spans] // 2
+    spans = spans[hermite.samples(spans, mid, k[spans])[1] <= max_offset_m]
     n_in = k[spans] - 1  # samples inside each candidate span
     span = np.repeat(spans, n_in)  # the span of each sample
     first = np.cumsum(n_in) - n_in  # where each candidate span's samples start
     j = np.arange(span.size) - np.repeat(first, n_in) + 1  # 1 .. k - 1 within the span
-    u = (j * (1.0 / k[span]))[:, None]  # np.linspace(0, 1, k + 1)[1:-1]: the same values
-    h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
-    h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
-    Ls = L[span, None]
-    q = h00 * P[span] + h10 * (Ls * t0[span]) + h01 * P[span + 1] + h11 * (Ls * t1[span])
-    # distance of the samples from the chord: a span straying more than max_offset_m stays a chord
-    w = np.clip(np.einsum("ij,ij->i", q - P[span], U[span]) / L[span], 0.0, 1.0)
-    off = np.linalg.norm(q - (P[span] + w[:, None] * d[span]), axis=1)
+    q, off = hermite.samples(span, j, k[span])
     ok = np.maximum.reduceat(off, first) <= max_offset_m if spans.size else np.zeros(0, bool)
     if world is not None and spans.size and ok.any():
         # one batched exact check of every rounded span's chords: per span P[i] -> q_1 ..
