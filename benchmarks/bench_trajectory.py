@@ -84,6 +84,20 @@ def sphere_directions(n=64):
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
+def curve_points(P, h=0.2):
+    """The flown curve (``Trajectory.path``) with points at most ``h`` apart.  Its straight
+    stretches are single chords there (exact); toppra's spline through the points would
+    bulge between a long chord and the dense points where the curve bends, so it gets the
+    curve as densely as it got it before those stretches were thinned (every ~0.2 m)."""
+    P = np.asarray(P, float)
+    d = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    k = np.maximum(np.ceil(d / h).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(d)), k)
+    j = np.arange(seg.size) - np.repeat(np.cumsum(k) - k, k)
+    out = P[seg] + (j / k[seg])[:, None] * (P[seg + 1] - P[seg])
+    return np.vstack((out, P[-1:]))
+
+
 def toppra_run(P, veh, grid=1001):
     import toppra as ta
     import toppra.algorithm as algo
@@ -188,7 +202,7 @@ def main(argv=None):
         tr_pf = time_parametrize(P, veh, dt=FINE_DT)
         ld = landing_descent(w, P[-1])
         row = {"kind": kind, "family": "paper cities" if kind.startswith("paper city") else kind, "seed": seed,
-               "len": float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))), "n": len(P),
+               "len": float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))), "n": len(P), "n_curve": len(tr.path),
                "ours_ms": 1e3 * t_ours, "ours_cpu_ms": 1e3 * c_ours, "raw_ms": 1e3 * t_raw,
                "raw_cpu_ms": 1e3 * c_raw, "rounds": tr.info["rounds"], "time_scale": tr.info["time_scale"],
                "T": tr.duration, "T_raw": tr_raw.duration, "T_poly": tr_poly.duration,
@@ -203,7 +217,8 @@ def main(argv=None):
         try:
             signal.setitimer(signal.ITIMER_REAL, a.toppra_timeout)
             try:
-                jnt, t_tp, c_tp = timed(lambda: toppra_run(tr.path, veh))  # the curve we fly
+                curve = curve_points(tr.path)  # the curve we fly, at toppra's density of before
+                jnt, t_tp, c_tp = timed(lambda: toppra_run(curve, veh))
             finally:
                 signal.setitimer(signal.ITIMER_REAL, 0)
             row["toppra_ms"], row["toppra_cpu_ms"] = 1e3 * t_tp, 1e3 * c_tp
@@ -294,6 +309,8 @@ def report(rows, a, skipped):
              f"| toppra: largest accel ratio | {fmt([r['r_toppra']['accel'] for r in ok], 1, 3)} |",
              f"| toppra: largest jerk ratio (no jerk limit in toppra) | {fmt([r['r_toppra']['jerk'] for r in ok], 1, 1)} |",
              f"| vertices of the flown geometry | {fmt([r['n'] for r in rows], 1, 0)} |",
+             f"| points of its rounded curve's grid (fine where it bends, one chord per straight stretch) | "
+             f"{fmt([r['n_curve'] for r in rows], 1, 0)} |",
              f"| ours: time per path, ms CPU | {fmt([r['ours_cpu_ms'] for r in rows], 1, 2)} |",
              f"| ours: time per path, ms wall | {fmt([r['ours_ms'] for r in rows], 1, 2)} |",
              f"| ours: tightening rounds | {fmt([r['rounds'] for r in rows], 1, 0)} |",

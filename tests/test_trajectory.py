@@ -359,16 +359,28 @@ def test_piece_windows_switch_only_in_cruises_long_enough():
 FIRST_CALL = r"""
 import json, statistics, sys, time
 import numpy as np
+from uavplan.flight import load_vehicle
+from uavplan.flight.fly import airspeed_cap
 from uavplan.flight.trajectory import time_parametrize, warmup
+from uavplan.flight.wind import parse_wind
 warmup()
 th = np.linspace(0, 6 * np.pi, 3000)
 path = np.c_[40 * np.cos(th) + th, 40 * np.sin(th), 10 + 2 * th]
-cpu = []
-for _ in range(6):
-    c0 = time.thread_time()
-    time_parametrize(path)
-    cpu.append(time.thread_time() - c0)
-print(json.dumps(cpu))
+legs = np.array([[0.0, 0, 20], [150, 0, 20], [150, 120, 20], [300, 200, 20], [420, 200, 35]])
+wind = airspeed_cap(parse_wind("6@200,0.3"), load_vehicle())
+anywhere = lambda p, u: np.full(len(p), 9.0)  # a cap that may vary anywhere: no height_only
+calls = [lambda: time_parametrize(path), lambda: time_parametrize(legs, round_m=2.0),
+         lambda: time_parametrize(legs, round_m=2.0, speed_cap=wind),
+         lambda: time_parametrize(legs, round_m=2.0, speed_cap=anywhere)]
+out = []
+for call in calls:
+    cpu = []
+    for _ in range(6):
+        c0 = time.thread_time()
+        call()
+        cpu.append(time.thread_time() - c0)
+    out.append(cpu)
+print(json.dumps(out))
 """
 
 
@@ -383,12 +395,15 @@ def test_first_call_after_warmup_compiles_nothing(tmp_path):
 
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=str(root / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    # each kind of call (polyline; rounded curve; with a height-only cap, whose level legs
+    # keep the coarse node grid; with a cap that may vary anywhere): its own kernel variants
     for attempt in range(3):
         p = subprocess.run([sys.executable, "-c", FIRST_CALL], capture_output=True, text=True, env=env,
                            timeout=600, cwd=tmp_path)
         assert p.returncode == 0, p.stderr[-2000:]
-        cpu = json.loads(p.stdout.strip().splitlines()[-1])
-        later = float(np.median(cpu[1:]))
-        if cpu[0] <= 2.0 * max(later, 2.5e-3):
+        runs = json.loads(p.stdout.strip().splitlines()[-1])
+        slow = [(k, cpu[0], float(np.median(cpu[1:]))) for k, cpu in enumerate(runs)
+                if cpu[0] > 2.0 * max(float(np.median(cpu[1:])), 2.5e-3)]
+        if not slow:
             return
-    raise AssertionError(f"first call {cpu[0] * 1e3:.1f} ms CPU, later calls {later * 1e3:.1f} ms")
+    raise AssertionError("first calls slower than the later ones (kind, first s, later s): " + repr(slow))

@@ -206,5 +206,8 @@ def warmup() -> None:
     L = np.array([1.0, 1.0])
     U = np.array([[1.0, 0, 0], [0, 1.0, 0]])
     s, seg, vertex = grid(S, L, 0.5, np.array([0.9, 1.1]))
+    # as the parametrisation calls it: every argument given, ``steady`` None or per segment
+    grid(S, L, 0.5, np.array([0.9, 1.1]), 0.25, 0.6, 0.1, None)
+    grid(S, L, 0.5, np.array([0.9, 1.1]), 0.25, 0.6, 0.1, np.ones(2, np.bool_))
     node_caps(S, U, s, seg, vertex, np.full(3, np.inf), np.array([1.4]), 1.0, 1.0, 1.0, 1.0, 1.0)
     fine_turn_caps(S, s, np.full(3, np.inf), np.array([1.4]), np.array([0.5]), np.array([1.0]), 1.0, 1.0)

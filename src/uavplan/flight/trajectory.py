@@ -102,7 +102,7 @@ class Trajectory:
     metrics: dict
     wind: Any = None  # a wind object (issue 14) or None
     s: np.ndarray | None = None  # (N,) arc length along the path of each sample
-    path: np.ndarray | None = None  # (M, 3) the flown geometry: the polyline, or the rounded curve every ~0.2 m
+    path: np.ndarray | None = None  # (M, 3) the flown geometry: the polyline, or the rounded curve (every ~0.2 m where it bends)
     info: dict = field(default_factory=dict)  # how the profile was found (rounds, filter, scaling)
 
     @property
@@ -392,7 +392,7 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
         sigma = curve.grid(h)
         pts = curve.at(sigma)
         if free is not None and attempt < len(_ROUND_DIPS):
-            # the curve itself, chord by chord on its own grid (about 0.2 m): where it enters an
+            # the curve itself, chord by chord on its own grid (about 0.2 m where it bends): where it enters an
             # obstacle the samples would too, and that stretch is reduced before any time is
             # parametrised (the samples' chords are still checked below: they are longer)
             near = _blocked(free, pts)
