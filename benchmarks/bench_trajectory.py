@@ -125,8 +125,14 @@ def toppra_run(P, veh, grid=1001):
     return jnt
 
 
-def paths(families, seeds, cities):
-    """(family, seed, world, result) for every family x seed and paper city x planner seed."""
+#: the kind of the A* routes: polylines of a few long legs (the energy routes' shape), where
+#: the node grid is coarse along the legs' middles
+ASTAR_KIND = "A* energy routes (paper cities)"
+
+
+def paths(families, seeds, cities, astar_cities=0):
+    """(family, seed, world, result) for every family x seed and paper city x planner seed,
+    and the A* energy route (no smoothing) of the first ``astar_cities`` paper cities."""
     out, skipped = [], {}
     for name in families:
         for k in range(seeds):
@@ -146,6 +152,11 @@ def paths(families, seeds, cities):
             if r.success:
                 out.append((f"paper city {c}", k, w, r))
         print(f"  planned paper city {c}", flush=True)
+    for c in range(astar_cities):
+        r = uavplan.plan(uavplan.paper_city(c), method="astar", cost="energy", smooth=False)
+        print(f"  planned {ASTAR_KIND} {c}: {'ok' if r.success else r.message[:60]}", flush=True)
+        if r.success:
+            out.append((ASTAR_KIND, c, uavplan.paper_city(c), r))
     return out, skipped
 
 
@@ -176,6 +187,8 @@ def main(argv=None):
     ap.add_argument("--cities", type=int, default=30, help="paper cities (each x --seeds planner seeds)")
     ap.add_argument("--families", default="all", help="comma-separated family names, or all")
     ap.add_argument("--toppra-timeout", type=float, default=20.0)
+    ap.add_argument("--astar-cities", type=int, default=10,
+                    help="paper cities whose A* energy route (a polyline of long legs) is flown too")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "trajectory.md"))
     a = ap.parse_args(argv)
     fams = family_names() if a.families == "all" else [f for f in a.families.split(",") if f]
@@ -185,7 +198,7 @@ def main(argv=None):
     time_parametrize(np.array([[0.0, 0, 0], [10, 0, 0], [10, 10, 0]]), nojerk)
     toppra_run(np.array([[0.0, 0, 0], [10, 0, 0], [10, 10, 2], [20, 10, 2]]), veh)
     t0 = time.time()
-    cases, skipped = paths(fams, a.seeds, a.cities)
+    cases, skipped = paths(fams, a.seeds, a.cities, a.astar_cities)
     print(f"{len(cases)} paths planned in {time.time() - t0:.0f} s", flush=True)
     signal.signal(signal.SIGALRM, _alarm)
     rows = []
@@ -195,7 +208,8 @@ def main(argv=None):
         # as fly() flies it: the rounded curve, checked free sample chord by sample chord
         tr, t_ours, c_ours = timed(lambda: time_parametrize(P, veh, dt=DT, round_m=ROUND_M, free=free))
         tr_poly, t_poly, c_poly = timed(lambda: time_parametrize(P, veh, dt=DT))  # samples on the polyline
-        tr_raw, t_raw, c_raw = timed(lambda: time_parametrize(r.smoothed_path, veh, dt=DT))
+        planned = r.smoothed_path if r.smoothed_path is not None else r.path  # as planned (A*: no smoothing)
+        tr_raw, t_raw, c_raw = timed(lambda: time_parametrize(planned, veh, dt=DT))
         tr_nj = time_parametrize(P, nojerk, dt=DT, round_m=ROUND_M, free=free)
         # the same at dt = FINE_DT (50 Hz): the flight time should not depend on the rate
         tr_f = time_parametrize(P, veh, dt=FINE_DT, round_m=ROUND_M, free=free)
@@ -275,14 +289,16 @@ def _rounded(x):
 def report(rows, a, skipped):
     ok = [r for r in rows if r.get("T_toppra") is not None]
     fams = list(dict.fromkeys(r["family"] for r in rows))
-    cmd = (f"python benchmarks/bench_trajectory.py --seeds {a.seeds} --cities {a.cities} --families {a.families}")
+    cmd = (f"python benchmarks/bench_trajectory.py --seeds {a.seeds} --cities {a.cities} --families {a.families} "
+           f"--astar-cities {a.astar_cities}")
     lines = ["# Trajectory benchmark (time_parametrize vs toppra)", "",
              f"`{cmd}`: {len(rows)} paths ({len(fams)} kinds: every world family x seeds 0-{a.seeds - 1} and the "
-             f"paper cities x planner seeds 0-{a.seeds - 1}; families planned with drrt_plus, paper cities with drrt), flown as `uavplan.fly` flies them (smoothed path "
+             f"paper cities x planner seeds 0-{a.seeds - 1}; families planned with drrt_plus, paper cities with drrt; "
+             f"the A* energy routes of paper cities 0-{a.astar_cities - 1}, polylines of a few long legs, as planned), flown as `uavplan.fly` flies them (smoothed path "
              f"densified where the world confirms it free, then its rounded curve, window {ROUND_M:g} m, every sample chord "
              "checked free). Default vehicle (matrice100: 10 m/s, climb 2.5, "
              "descent 1.5 m/s, 2.5 m/s^2, 5 m/s^3), dt = 0.1 s. toppra at 1001 grid points in the same run, on "
-             "the same curve (the rounded curve's 0.2 m samples). Timings on a shared 2-core machine (load average at the end of the run, 1 / 5 / 15 "
+             "the same curve (the rounded curve's points, at most 0.2 m apart). Timings on a shared 2-core machine (load average at the end of the run, 1 / 5 / 15 "
              f"min: {' / '.join(f'{x:.1f}' for x in os.getloadavg())}): the thread CPU times are the steadier "
              "figures; compare ratios.", "",
              "| figure | value |", "|---|---|",
