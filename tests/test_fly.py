@@ -12,6 +12,7 @@ import uavplan
 from cli_util import expect_error, run_cli
 from oracle import first_bad_segment
 from test_trajectory import M100, assert_limits, dist_to_polyline
+from uavplan.errors import InputError
 from uavplan.flight import densify, load_vehicle
 from uavplan.world.model import Box, World
 
@@ -125,6 +126,22 @@ def test_bad_vehicle_files_exit_2_with_one_line(tmp_path, capsys, planned, text,
                  needle)
     assert not list(tmp_path.glob("t.csv")) and not list(tmp_path.glob("m.plan"))
 
+
+
+def test_a_vehicle_object_is_checked_once_and_a_bad_one_every_time():
+    from dataclasses import replace
+
+    from uavplan.flight import Vehicle, load_vehicle
+
+    v = Vehicle(name="light", mass_kg=2.0)
+    assert load_vehicle(v) is v and load_vehicle(load_vehicle(v)) is v
+    bad = Vehicle(name="bad", max_speed_ms=-1.0)
+    for _ in range(2):  # never marked as checked: refused each time
+        with pytest.raises(InputError, match="max_speed_ms must be > 0"):
+            load_vehicle(bad)
+    with pytest.raises(InputError, match="max_airspeed_ms 5 is below"):
+        load_vehicle(replace(load_vehicle(v), max_airspeed_ms=5.0))  # a changed copy is checked anew
+    assert load_vehicle(v).to_dict() == Vehicle(name="light", mass_kg=2.0).to_dict()
 
 @pytest.mark.parametrize("over", [
     {"max_speed_ms": 100, "max_airspeed_ms": 150, "max_climb_ms": 100, "max_descent_ms": 100,

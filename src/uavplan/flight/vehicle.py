@@ -116,6 +116,9 @@ def _check(v: Vehicle, where: str) -> Vehicle:
         raise InputError(f"{where}: energy_model must be a model name, got {v.energy_model!r}")
     if not isinstance(v.energy_params, dict):
         raise InputError(f"{where}: energy_params must be an object, got {v.energy_params!r}")
+    # checked once: the instance is frozen, so a flight's layers (route_energy -> fly ->
+    # time_parametrize) need not check it again
+    object.__setattr__(v, "_checked", True)
     return v
 
 
@@ -144,7 +147,7 @@ def load_vehicle(spec=None) -> Vehicle:
     if spec is None:
         return BUILTINS[DEFAULT_VEHICLE]
     if isinstance(spec, Vehicle):
-        return _check(spec, spec.name)
+        return spec if vars(spec).get("_checked") else _check(spec, spec.name)
     if isinstance(spec, dict):
         return vehicle_from_dict(spec)
     s = str(spec)
