@@ -294,7 +294,9 @@ def report(rows, a, skipped):
     lines = ["# Trajectory benchmark (time_parametrize vs toppra)", "",
              f"`{cmd}`: {len(rows)} paths ({len(fams)} kinds: every world family x seeds 0-{a.seeds - 1} and the "
              f"paper cities x planner seeds 0-{a.seeds - 1}; families planned with drrt_plus, paper cities with drrt; "
-             f"the A* energy routes of paper cities 0-{a.astar_cities - 1}, polylines of a few long legs, as planned), flown as `uavplan.fly` flies them (smoothed path "
+             + (f"the A* energy routes of paper cities 0-{a.astar_cities - 1}, polylines of a few long legs, "
+                "as planned" if a.astar_cities else "no A* routes")
+             + "), flown as `uavplan.fly` flies them (smoothed path "
              f"densified where the world confirms it free, then its rounded curve, window {ROUND_M:g} m, every sample chord "
              "checked free). Default vehicle (matrice100: 10 m/s, climb 2.5, "
              "descent 1.5 m/s, 2.5 m/s^2, 5 m/s^3), dt = 0.1 s. toppra at 1001 grid points in the same run, on "

@@ -8,7 +8,9 @@ arc-length parameter, only its corners being kinks), checked by the caller or by
 Only the timing ``s(t)`` is chosen:
 
 1. caps on the speed along the path at every node of a fine arc-length grid
-   (:mod:`._nodes`): horizontal speed, climb and descent rate (from the segment's
+   (:mod:`._nodes`; coarse along the middle of a straight segment long enough for two full
+   speed-ups, where the caps are constant and the profile, linear in ``v^2`` between
+   nodes, needs no finer grid): horizontal speed, climb and descent rate (from the segment's
    direction), the turn (``v^2 kappa`` within a share of the acceleration norm; ``kappa`` is
    the turning of the polyline's vertices within a window as long as the finite-difference
    stencil at top speed, over its length, and again within shorter windows for the slow,
@@ -102,7 +104,8 @@ class Trajectory:
     metrics: dict
     wind: Any = None  # a wind object (issue 14) or None
     s: np.ndarray | None = None  # (N,) arc length along the path of each sample
-    path: np.ndarray | None = None  # (M, 3) the flown geometry: the polyline, or the rounded curve (every ~0.2 m where it bends)
+    # (M, 3) the flown geometry: the polyline, or the rounded curve (every ~0.2 m where it bends)
+    path: np.ndarray | None = None
     info: dict = field(default_factory=dict)  # how the profile was found (rounds, filter, scaling)
 
     @property
@@ -392,9 +395,10 @@ def time_parametrize(path, vehicle=None, *, dt: float = 0.1,
         sigma = curve.grid(h)
         pts = curve.at(sigma)
         if free is not None and attempt < len(_ROUND_DIPS):
-            # the curve itself, chord by chord on its own grid (about 0.2 m where it bends): where it enters an
-            # obstacle the samples would too, and that stretch is reduced before any time is
-            # parametrised (the samples' chords are still checked below: they are longer)
+            # the curve itself, chord by chord on its own grid (about 0.2 m where it bends, a
+            # straight stretch one chord): where it enters an obstacle the samples would too,
+            # and that stretch is reduced before any time is parametrised (the samples'
+            # chords are still checked below: they are longer)
             near = _blocked(free, pts)
             if near.size:
                 dips.extend((lo, hi, _ROUND_DIPS[attempt]) for lo, hi in
